@@ -1,0 +1,21 @@
+# cmake -P script: install the built engine into a scratch prefix, configure + build + run the consumer.
+file(REMOVE_RECURSE ${MQ_WORK_DIR})
+set(prefix ${MQ_WORK_DIR}/prefix)
+execute_process(COMMAND ${CMAKE_COMMAND} --install ${MQ_BUILD_DIR} --prefix ${prefix} --component Unspecified
+                RESULT_VARIABLE rc)
+if(rc)
+  message(FATAL_ERROR "install failed: ${rc}")
+endif()
+execute_process(COMMAND ${CMAKE_COMMAND} -S ${MQ_CONSUMER_SRC} -B ${MQ_WORK_DIR}/build
+                -DCMAKE_PREFIX_PATH=${prefix} -DCMAKE_BUILD_TYPE=Release RESULT_VARIABLE rc)
+if(rc)
+  message(FATAL_ERROR "consumer configure failed: ${rc}")
+endif()
+execute_process(COMMAND ${CMAKE_COMMAND} --build ${MQ_WORK_DIR}/build RESULT_VARIABLE rc)
+if(rc)
+  message(FATAL_ERROR "consumer build failed: ${rc}")
+endif()
+execute_process(COMMAND ${MQ_WORK_DIR}/build/consumer RESULT_VARIABLE rc)
+if(rc)
+  message(FATAL_ERROR "consumer run failed: ${rc}")
+endif()

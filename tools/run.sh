@@ -1,0 +1,70 @@
+#!/usr/bin/env bash
+# meshquery's one entry point for newcomers and CI.
+#   tools/run.sh deps      install missing Debian packages (quiet and fast when all are present)
+#   tools/run.sh build     deps + Release build in build/
+#   tools/run.sh demo      build + render the embedded default scene to out/demo.png, print throughput
+#   tools/run.sh test      build + the whole test suite (ctest)
+#   tools/run.sh bench     build + the benchmark suite (quick mode: MQ_BENCH_QUICK=1)
+# Environment: MQ_BUILD_DIR (default build), MQ_JOBS (default: all cores), MQ_CMAKE_ARGS (extra cmake flags).
+set -euo pipefail
+root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+build_dir="${MQ_BUILD_DIR:-$root/build}"
+jobs="${MQ_JOBS:-$(nproc)}"
+
+# Everything the project builds, tests and benchmarks against: Debian 12 packages.
+packages=(
+  cmake g++ make pkg-config ca-certificates
+  libtbb-dev libxsimd-dev doctest-dev libbenchmark-dev       # engine and tests
+  libassimp-dev libcli11-dev libstb-dev libxxhash-dev        # CLI: import, arguments, PNG, checksums
+  libembree-dev libcgal-dev libfcl-dev libcgal-demo          # reference libraries and real meshes
+  clang libclang-rt-14-dev                                   # fuzzers and sanitizer runtimes
+)
+
+log() { printf 'run.sh: %s\n' "$*" >&2; }
+
+cmd_deps() {
+  local missing=()
+  for p in "${packages[@]}"; do
+    dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+  done
+  [ ${#missing[@]} -eq 0 ] && return 0
+  log "installing missing packages: ${missing[*]}"
+  local sudo=""
+  [ "$(id -u)" -ne 0 ] && sudo="sudo"
+  export DEBIAN_FRONTEND=noninteractive
+  $sudo apt-get update -qq
+  $sudo apt-get install -y -qq --no-install-recommends "${missing[@]}" >/dev/null
+}
+
+cmd_build() {
+  cmd_deps
+  # shellcheck disable=SC2086
+  cmake -S "$root" -B "$build_dir" -DCMAKE_BUILD_TYPE=Release ${MQ_CMAKE_ARGS:-} >/dev/null
+  cmake --build "$build_dir" -j "$jobs"
+}
+
+cmd_test() {
+  cmd_build
+  ctest --test-dir "$build_dir" --output-on-failure -j "$jobs"
+}
+
+cmd_demo() {
+  cmd_build
+  mkdir -p "$root/out"
+  "$build_dir/tools/meshquery" render -o "$root/out/demo.png"
+  log "wrote $root/out/demo.png"
+}
+
+cmd_bench() {
+  cmd_build
+  "$build_dir/bench/meshquery_bench" "$@"
+}
+
+case "${1:-}" in
+  deps) cmd_deps ;;
+  build) cmd_build ;;
+  test) cmd_test ;;
+  demo) cmd_demo ;;
+  bench) shift; cmd_bench "$@" ;;
+  *) echo "usage: tools/run.sh deps|build|demo|test|bench" >&2; exit 2 ;;
+esac
