@@ -1,11 +1,50 @@
-// PLACEHOLDER (foundation issue, geometry work): naive and single-bounding-box baselines.
+// The naive structure: every finite triangle for every query. O(N) per query; the oracle for the others.
+#include <chrono>
+
+#include "accel/brute_force.hpp"
 #include "scene_impl.hpp"
 
 namespace mq::detail {
-std::shared_ptr<const SceneImpl> make_naive_scene(Mesh, const BuildOptions&) {
-  throw Error("naive structure: not implemented yet");
+namespace {
+
+class NaiveScene final : public SceneImpl {
+ public:
+  explicit NaiveScene(Mesh mesh) : SceneImpl(std::move(mesh)) {
+    const auto start = std::chrono::steady_clock::now();
+    prims_ = finite_triangles(this->mesh());
+    build_seconds_ = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  }
+
+  Structure structure() const override { return Structure::naive; }
+  SceneStats stats() const override {
+    SceneStats s;
+    s.structure = Structure::naive;
+    s.triangles = mesh().triangle_count();
+    s.referenced_triangles = prims_.size();
+    s.bytes = prims_.size() * sizeof(std::uint32_t);
+    s.bytes_per_triangle = s.triangles ? double(s.bytes) / double(s.triangles) : 0.0;
+    s.build_seconds = build_seconds_;
+    return s;
+  }
+
+  Hit intersect(const Ray& ray) const override { return brute_force_intersect(mesh(), prims_, ray); }
+  bool occluded(const Ray& ray) const override { return brute_force_occluded(mesh(), prims_, ray); }
+  ClosestPoint closest_point(Vec3 p, float max_dist) const override {
+    return brute_force_closest_point(mesh(), prims_, p, max_dist);
+  }
+  void triangles_within(Vec3 p, float radius, std::vector<std::uint32_t>& out) const override {
+    brute_force_triangles_within(mesh(), prims_, p, radius, out);
+  }
+
+ private:
+  std::vector<std::uint32_t> prims_;  // finite triangles, ascending
+  double build_seconds_ = 0.0;
+};
+
+}  // namespace
+
+std::shared_ptr<const SceneImpl> make_naive_scene(Mesh mesh, const BuildOptions&) {
+  return std::make_shared<NaiveScene>(std::move(mesh));
 }
-std::shared_ptr<const SceneImpl> make_bbox_scene(Mesh, const BuildOptions&) {
-  throw Error("bbox structure: not implemented yet");
-}
+
 }  // namespace mq::detail

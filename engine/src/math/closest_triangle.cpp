@@ -1,0 +1,71 @@
+// Closest point on a triangle, robust for degenerate triangles.
+//
+// The textbook region method (Ericson, Real-Time Collision Detection, 5.1.5) divides by the triangle's squared
+// area terms and returns NaN for a = b, and wrong points for collinear corners. We instead take the best of
+//   (1) the orthogonal projection onto the plane, used only when it falls inside the triangle and the plane is
+//       well defined (|n| > 1e-8 |ab| |ac|: below that the triangle is thinner than float resolution and the
+//       edges are exact enough), and
+//   (2) the closest points on the three edges (always well defined; a zero-length edge is its endpoint).
+// For a proper triangle this is the true closest point (the solid triangle is its interior plus its boundary);
+// for a degenerate one it is the closest point on the union of its edges. Everything is done in double relative
+// to corner a, so no finite float input overflows.
+#include <cmath>
+
+#include "math/closest_triangle.hpp"
+#include "math/dvec3.hpp"
+#include "meshquery/geometry.hpp"
+
+namespace mq {
+namespace detail {
+
+TrianglePointD closest_point_on_triangle_d(DVec3 p, DVec3 a, DVec3 b, DVec3 c) {
+  const DVec3 ab = b - a, ac = c - a, ap = p - a;
+  TrianglePointD best;
+
+  // (1) Interior projection.
+  const DVec3 n = cross(ab, ac);
+  const double nn = dot(n, n);
+  if (nn > 1e-16 * dot(ab, ab) * dot(ac, ac)) {
+    const double beta = dot(cross(ap, ac), n) / nn;
+    const double gamma = dot(cross(ab, ap), n) / nn;
+    if (beta >= 0.0 && gamma >= 0.0 && beta + gamma <= 1.0) {
+      best.point = a + ab * beta + ac * gamma;
+      best.u = beta;
+      best.v = gamma;
+      const DVec3 d = p - best.point;
+      best.dist2 = dot(d, d);
+      return best;
+    }
+  }
+
+  // (2) The three edges; keep the nearest (ties: the first of ab, ac, bc).
+  auto consider = [&](DVec3 q, double u, double v) {
+    const DVec3 d = p - q;
+    const double d2 = dot(d, d);
+    if (d2 < best.dist2) best = {q, u, v, d2};
+  };
+  const double tab = segment_parameter(p, a, b);
+  consider(lerp(a, b, tab), tab, 0.0);
+  const double tac = segment_parameter(p, a, c);
+  consider(lerp(a, c, tac), 0.0, tac);
+  const double tbc = segment_parameter(p, b, c);
+  consider(lerp(b, c, tbc), 1.0 - tbc, tbc);
+  return best;
+}
+
+}  // namespace detail
+
+TrianglePoint closest_point_on_triangle(Vec3 p, Vec3 a, Vec3 b, Vec3 c) {
+  TrianglePoint out;
+  out.point = a;
+  if (!is_finite(p) || !is_finite(a) || !is_finite(b) || !is_finite(c)) return out;
+  const detail::TrianglePointD r =
+      detail::closest_point_on_triangle_d(detail::DVec3(p), detail::DVec3(a), detail::DVec3(b), detail::DVec3(c));
+  out.point = detail::to_float(r.point);
+  out.u = float(r.u);
+  out.v = float(r.v);
+  out.distance = float(std::sqrt(r.dist2));
+  return out;
+}
+
+}  // namespace mq
