@@ -5,6 +5,8 @@
 #   tools/run.sh demo      build + render the embedded default scene to out/demo.png, print throughput
 #   tools/run.sh test      build + the whole test suite (ctest)
 #   tools/run.sh bench     build + the benchmark suite (quick mode: MQ_BENCH_QUICK=1)
+#   tools/run.sh sanitize  the test suite under AddressSanitizer + UBSan (build-asan/), and the concurrency
+#                          tests under ThreadSanitizer (build-tsan/)
 # Environment: MQ_BUILD_DIR (default build), MQ_JOBS (default: all cores), MQ_CMAKE_ARGS (extra cmake flags).
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -48,6 +50,26 @@ cmd_test() {
   ctest --test-dir "$build_dir" --output-on-failure -j "$jobs"
 }
 
+# A Debug-ish (-O1 -g) instrumented build of engine + tests only, in its own directory.
+sanitizer_build() {
+  local dir="$1" sanitizers="$2"
+  cmd_deps
+  cmake -S "$root" -B "$dir" -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g" \
+    -DMQ_SANITIZE="$sanitizers" -DMQ_BUILD_BENCH=OFF -DMQ_BUILD_TOOLS=OFF >/dev/null
+  cmake --build "$dir" -j "$jobs" --target meshquery_tests
+}
+
+cmd_sanitize() {
+  local asan_dir="${MQ_ASAN_DIR:-$root/build-asan}" tsan_dir="${MQ_TSAN_DIR:-$root/build-tsan}"
+  sanitizer_build "$asan_dir" "address;undefined"
+  log "running the test suite under ASan + UBSan"
+  ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
+    "$asan_dir/tests/meshquery_tests" --no-intro --minimal
+  sanitizer_build "$tsan_dir" "thread"
+  log "running the concurrency tests under TSan"
+  TSAN_OPTIONS=halt_on_error=1 "$tsan_dir/tests/meshquery_tests" --no-intro --minimal --test-case='*concurren*'
+}
+
 cmd_demo() {
   cmd_build
   mkdir -p "$root/out"
@@ -66,5 +88,6 @@ case "${1:-}" in
   test) cmd_test ;;
   demo) cmd_demo ;;
   bench) shift; cmd_bench "$@" ;;
-  *) echo "usage: tools/run.sh deps|build|demo|test|bench" >&2; exit 2 ;;
+  sanitize) cmd_sanitize ;;
+  *) echo "usage: tools/run.sh deps|build|demo|test|bench|sanitize" >&2; exit 2 ;;
 esac

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <new>
 #include <string>
 
 #include "scene_impl.hpp"
@@ -57,6 +58,15 @@ Scene::Scene(std::shared_ptr<const detail::SceneImpl> impl) : impl_(std::move(im
 
 Scene Scene::build(Mesh mesh, const BuildOptions& options) {
   options.validate();
+  try {
+    return build_unchecked(std::move(mesh), options);
+  } catch (const std::bad_alloc&) {
+    // Every builder releases what it allocated by RAII; only the error type changes here.
+    throw Error(std::string("build: out of memory while building the ") + to_string(options.structure));
+  }
+}
+
+Scene Scene::build_unchecked(Mesh mesh, const BuildOptions& options) {
   switch (options.structure) {
     case Structure::naive: return Scene(detail::make_naive_scene(std::move(mesh), options));
     case Structure::bbox: return Scene(detail::make_bbox_scene(std::move(mesh), options));

@@ -36,7 +36,8 @@ class Scene {
  public:
   /// An empty scene (0 triangles): every query misses.
   Scene();
-  /// Builds the structure for `mesh` (shared, not copied). Throws mq::Error on invalid options.
+  /// Builds the structure for `mesh` (shared, not copied). Throws mq::Error on invalid options and when memory
+  /// runs out (nothing leaks; the engine stays usable).
   static Scene build(Mesh mesh, const BuildOptions& options = {});
 
   const Mesh& mesh() const;
@@ -73,6 +74,7 @@ class Scene {
   explicit Scene(std::shared_ptr<const detail::SceneImpl> impl);
 
  private:
+  static Scene build_unchecked(Mesh mesh, const BuildOptions& options);
   std::shared_ptr<const detail::SceneImpl> impl_;
 };
 
