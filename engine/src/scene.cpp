@@ -98,14 +98,21 @@ void Scene::occluded(std::span<const Ray> rays, std::span<std::uint8_t> out, con
   impl_->occluded(rays, out, options);
 }
 
-ClosestPoint Scene::closest_point(Vec3 p, float max_dist) const { return impl_->closest_point(p, max_dist); }
+ClosestPoint Scene::closest_point(Vec3 p, float max_dist) const {
+  if (!is_finite(p) || !(max_dist >= 0.0f)) return {};  // NaN/inf point, negative or NaN radius: nothing found
+  return impl_->closest_point(p, max_dist);
+}
 
 void Scene::closest_points(std::span<const Vec3> points, std::span<ClosestPoint> out, float max_dist,
                            const QueryOptions& options) const {
   if (out.size() != points.size())
     throw Error("closest_points: " + std::to_string(points.size()) + " points but room for " +
                 std::to_string(out.size()) + " results");
-  impl_->closest_points(points, out, max_dist, options);
+  if (!(max_dist >= 0.0f)) {
+    std::fill(out.begin(), out.end(), ClosestPoint{});
+    return;
+  }
+  impl_->closest_points(points, out, max_dist, options);  // implementations skip non-finite points themselves
 }
 
 std::vector<std::uint32_t> Scene::triangles_within(Vec3 p, float radius) const {

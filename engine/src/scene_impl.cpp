@@ -24,7 +24,8 @@ void SceneImpl::closest_points(std::span<const Vec3> points, std::span<ClosestPo
                                const QueryOptions& options) const {
   with_threads(options.threads, [&] {
     parallel_for(points.size(), 64, [&](std::size_t begin, std::size_t end) {
-      for (std::size_t i = begin; i < end; ++i) out[i] = closest_point(points[i], max_dist);
+      for (std::size_t i = begin; i < end; ++i)
+        out[i] = is_finite(points[i]) ? closest_point(points[i], max_dist) : ClosestPoint{};
     });
   });
 }

@@ -28,8 +28,10 @@ class SceneImpl {
   virtual void intersect(std::span<const Ray> rays, std::span<Hit> hits, const QueryOptions& options) const;
   virtual void occluded(std::span<const Ray> rays, std::span<std::uint8_t> out, const QueryOptions& options) const;
 
+  /// Precondition (checked by Scene): p finite, max_dist >= 0.
   virtual ClosestPoint closest_point(Vec3 p, float max_dist) const = 0;
-  /// Default: a parallel loop of single closest-point queries.
+  /// Default: a parallel loop of single closest-point queries. Precondition: max_dist >= 0; points may be
+  /// non-finite (their result is "not found").
   virtual void closest_points(std::span<const Vec3> points, std::span<ClosestPoint> out, float max_dist,
                               const QueryOptions& options) const;
   /// Appends the ids of all triangles within `radius` of p (any order; Scene sorts).
