@@ -31,11 +31,12 @@ struct WatertightRay {
   bool valid = false;  ///< false: the ray never hits (NaN/inf origin or direction, zero direction, bad t-range)
 };
 
-/// True when `r` can hit anything: finite origin and direction, nonzero direction, tmin <= tmax (neither NaN).
-/// (make_watertight_ray additionally treats a direction whose largest |component| is below 1/FLT_MAX as zero.)
+/// True when `r` can hit anything: finite origin and direction, tmin <= tmax (neither NaN), and a nonzero
+/// direction. A direction whose largest |component| is below 1/FLT_MAX (so 1/d overflows) counts as zero.
 inline bool ray_is_valid(const Ray& r) {
-  return is_finite(r.origin) && is_finite(r.direction) &&
-         (r.direction.x != 0.0f || r.direction.y != 0.0f || r.direction.z != 0.0f) && r.tmin <= r.tmax;
+  const Vec3 d = r.direction;
+  const float m = std::fmax(std::fabs(d.x), std::fmax(std::fabs(d.y), std::fabs(d.z)));
+  return is_finite(r.origin) && is_finite(d) && m * FLT_MAX >= 1.0f && r.tmin <= r.tmax;
 }
 
 inline WatertightRay make_watertight_ray(const Ray& r) {
@@ -57,8 +58,7 @@ inline WatertightRay make_watertight_ray(const Ray& r) {
   }
   w.sx = d[w.kx] / d[w.kz];
   w.sy = d[w.ky] / d[w.kz];
-  w.sz = 1.0f / d[w.kz];
-  w.valid = std::isfinite(w.sz);  // a direction so tiny that 1/d overflows counts as zero
+  w.sz = 1.0f / d[w.kz];  // finite: ray_is_valid bounds |d[kz]| below
   return w;
 }
 
