@@ -1,0 +1,108 @@
+#pragma once
+// The KD-tree's ray traversal kernel (scalar): per-ray setup and the front-to-back t-interval stack walk, with the
+// leaf work passed in as a callable.
+#include <cmath>
+#include <cstdint>
+#include <limits>
+
+#include "kdtree/kdtree_scene.hpp"
+
+namespace mq::detail {
+
+/// Per-ray data for the traversal: reciprocal direction and the rounding-slack coefficients.
+struct KdRay {
+  Ray ray;
+  float inv_d[3];
+  bool valid = false;
+
+  explicit KdRay(const Ray& r);
+
+  /// The slack that widens a plane crossing at parameter t of the plane `s` on `axis`: a bound on the rounding
+  /// error of (s - o) * inv_d plus that of a triangle's computed hit t, scaled generously.
+  float slack(int axis, float s, float t) const {
+    constexpr float k = 64.0f * std::numeric_limits<float>::epsilon();
+    return k * ((std::fabs(ray.origin[axis]) + std::fabs(s)) * std::fabs(inv_d[axis]) + std::fabs(t));
+  }
+
+  /// The ray/triangle test, exactly the one the naive baseline uses. Fills h (t, prim, u, v) on a hit.
+  bool hit_triangle(const Triangle& tri, std::uint32_t prim, Hit& h) const;
+};
+
+/// Walks the leaves of the tree that the ray may touch, front to back. leaf(first, count, t_best) tests the
+/// triangles prim_indices[first, first + count), sets t_best to the closest accepted hit so far (or leaves it) and
+/// returns true to stop the walk (any-hit). Entries starting beyond t_best are skipped.
+template <class Leaf>
+void kd_traverse(const KdTreeArrays& a, const KdRay& kr, Leaf&& leaf) {
+  if (a.nodes.empty()) return;
+  const Ray& ray = kr.ray;
+  // Clip the ray to the root box, widened by the slack.
+  float tnear = ray.tmin, tfar = ray.tmax;
+  for (int axis = 0; axis < 3; ++axis) {
+    const float o = ray.origin[axis], lo = a.bounds.lo[axis], hi = a.bounds.hi[axis];
+    if (ray.direction[axis] == 0.0f || !std::isfinite(kr.inv_d[axis])) {
+      if (ray.direction[axis] == 0.0f && (o < lo || o > hi)) return;
+      continue;
+    }
+    float t0 = (lo - o) * kr.inv_d[axis], t1 = (hi - o) * kr.inv_d[axis];
+    if (t0 > t1) std::swap(t0, t1);
+    t0 -= kr.slack(axis, std::fabs(lo) > std::fabs(hi) ? lo : hi, t0);
+    t1 += kr.slack(axis, std::fabs(lo) > std::fabs(hi) ? lo : hi, t1);
+    tnear = std::max(tnear, t0);
+    tfar = std::min(tfar, t1);
+  }
+  if (!(tnear <= tfar)) return;
+
+  struct Entry {
+    std::uint32_t node;
+    float tnear, tfar;
+  };
+  Entry stack[64];
+  int top = 0;
+  float t_best = inf;
+  std::uint32_t node = 0;
+  for (;;) {
+    if (tnear <= t_best) {
+      const KdNode n = a.nodes[node];
+      if (!n.is_leaf()) {
+        const int axis = n.axis();
+        const float s = n.split(), o = ray.origin[axis], d = ray.direction[axis];
+        const std::uint32_t below = node + 1, above = n.above_child();
+        if (d == 0.0f || !std::isfinite(kr.inv_d[axis])) {
+          // Parallel to the plane: the side of the origin, or both when the ray may lie in (or cross) the plane.
+          if (d == 0.0f && o < s) {
+            node = below;
+          } else if (d == 0.0f && o > s) {
+            node = above;
+          } else {
+            stack[top++] = {above, tnear, tfar};
+            node = below;
+          }
+          continue;
+        }
+        // Near child first: below when the ray runs towards +axis.
+        const std::uint32_t near_child = d > 0.0f ? below : above, far_child = d > 0.0f ? above : below;
+        const float tplane = (s - o) * kr.inv_d[axis];
+        const float slack = kr.slack(axis, s, tplane);
+        const bool visit_near = tplane + slack >= tnear, visit_far = tplane - slack <= tfar;
+        if (visit_near && visit_far) {
+          stack[top++] = {far_child, std::max(tnear, tplane - slack), tfar};
+          node = near_child;
+          tfar = std::min(tfar, tplane + slack);
+        } else if (visit_near) {
+          node = near_child;
+        } else {
+          node = far_child;
+        }
+        continue;
+      }
+      if (n.count() > 0 && leaf(n.first(), n.count(), t_best)) return;
+    }
+    if (top == 0) return;
+    --top;
+    node = stack[top].node;
+    tnear = stack[top].tnear;
+    tfar = stack[top].tfar;
+  }
+}
+
+}  // namespace mq::detail
