@@ -27,6 +27,10 @@ else()
   set(MQ_ARCH_FLAGS -march=native)
 endif()
 set(MQ_WARNING_FLAGS -Wall -Wextra)
+# No implicit a*b+c -> fma contraction (GCC contracts by default even in ISO mode): the watertight ray test relies
+# on both triangles of a shared edge computing bitwise-negated edge functions, and the SIMD kernels must round
+# exactly like the scalar references they are tested against. Explicit fma (simd::fmadd, std::fma) still fuses.
+list(APPEND MQ_ARCH_FLAGS -ffp-contract=off)
 
 if(MQ_SANITIZE)
   string(REPLACE ";" "," _mq_san "${MQ_SANITIZE}")

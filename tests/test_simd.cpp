@@ -1,0 +1,80 @@
+// The SIMD layer (engine/src/simd/): loads, fused ops, masks and reductions against plain loops.
+#include <doctest/doctest.h>
+
+#include <cmath>
+#include <cstdint>
+#include <limits>
+
+#include "simd/vfloat.hpp"
+
+namespace {
+
+template <int N>
+struct Lanes {
+  static constexpr int W = N;
+};
+
+template <int W>
+void check_lanes() {
+  using namespace mq::detail::simd;
+  alignas(64) float a[W], b[W], c[W], out[W];
+  for (int i = 0; i < W; ++i) {
+    a[i] = 1.0f + 0.37f * static_cast<float>(i) - (i % 3 == 0 ? 5.0f : 0.0f);
+    b[i] = 3.0f - 0.11f * static_cast<float>(i * i);
+    c[i] = 1e-3f * static_cast<float>(i) - 0.25f;
+  }
+  const vfloat<W> va = load<W>(a), vb = load<W>(b), vc = load<W>(c);
+
+  store<W>(out, fmadd<W>(va, vb, vc));
+  for (int i = 0; i < W; ++i) CHECK(out[i] == std::fma(a[i], b[i], c[i]));
+  store<W>(out, fmsub<W>(va, vb, vc));
+  for (int i = 0; i < W; ++i) CHECK(out[i] == std::fma(a[i], b[i], -c[i]));
+  // Unfused products round like scalar code (-ffp-contract=off).
+  store<W>(out, va * vb - vc * va);
+  for (int i = 0; i < W; ++i) {
+    volatile float p = a[i] * b[i], q = c[i] * a[i];
+    CHECK(out[i] == p - q);
+  }
+
+  const std::uint32_t bits = movemask<W>(va < vb);
+  std::uint32_t expect = 0;
+  for (int i = 0; i < W; ++i) expect |= (a[i] < b[i] ? 1u : 0u) << i;
+  CHECK(bits == expect);
+  for (std::uint32_t m : {0u, 1u, 0x5u, (1u << W) - 1, 1u << (W - 1)}) CHECK(movemask<W>(mask_from_bits<W>(m)) == m);
+
+  int visited = 0;
+  for (std::uint32_t m = expect; m; m = clear_first(m)) {
+    CHECK(((expect >> first_bit(m)) & 1u) == 1u);
+    ++visited;
+  }
+  CHECK(visited == popcount(expect));
+
+  float mn = a[0], mx = a[0];
+  for (int i = 1; i < W; ++i) mn = std::min(mn, a[i]), mx = std::max(mx, a[i]);
+  CHECK(reduce_min<W>(va) == mn);
+  CHECK(reduce_max<W>(va) == mx);
+  CHECK(lane<W>(va, W - 1) == a[W - 1]);
+
+  store<W>(out, select<W>(va < vb, va, vb));
+  for (int i = 0; i < W; ++i) CHECK(out[i] == (a[i] < b[i] ? a[i] : b[i]));
+
+  // NaN never wins the accumulating min/max.
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  store<W>(out, max_or_acc<W>(vfloat<W>(nan), va));
+  for (int i = 0; i < W; ++i) CHECK(out[i] == a[i]);
+  store<W>(out, min_or_acc<W>(vfloat<W>(nan), vb));
+  for (int i = 0; i < W; ++i) CHECK(out[i] == b[i]);
+
+  alignas(64) std::uint32_t ids[W];
+  for (int i = 0; i < W; ++i) ids[i] = i == 1 ? 0xFFFFFFFFu : static_cast<std::uint32_t>(i * 7);
+  const auto valid = as_fmask<W>(load_int<W>(ids) != vint<W>(-1));
+  CHECK(movemask<W>(valid) == (((1u << W) - 1) & ~2u));
+}
+
+}  // namespace
+
+TEST_CASE_TEMPLATE("simd layer matches scalar loops", L, Lanes<4>, Lanes<8>) { check_lanes<L::W>(); }
+
+#if defined(__AVX512F__)
+TEST_CASE("simd layer: 16 lanes (AVX-512)") { check_lanes<16>(); }
+#endif
