@@ -58,7 +58,7 @@ struct TrianglePoint {
 /// behave as the union of their edges (a = b gives the segment ac; collinear corners give the longest edge), so
 /// a = b = (0,0,0), c = (1,0,0), p = (0.5,1,0) gives (0.5,0,0). Computed in double: finite for all finite float
 /// inputs (coordinates up to FLT_MAX; only `distance` may round to +inf when it exceeds FLT_MAX). Any NaN/inf input
-/// gives point = a, u = v = 0, distance = +inf (never NaN).
+/// gives point = (0,0,0), u = v = 0, distance = +inf (never NaN).
 TrianglePoint closest_point_on_triangle(Vec3 p, Vec3 a, Vec3 b, Vec3 c);
 
 }  // namespace mq

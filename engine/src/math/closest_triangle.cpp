@@ -56,8 +56,7 @@ TrianglePointD closest_point_on_triangle_d(DVec3 p, DVec3 a, DVec3 b, DVec3 c) {
 }  // namespace detail
 
 TrianglePoint closest_point_on_triangle(Vec3 p, Vec3 a, Vec3 b, Vec3 c) {
-  TrianglePoint out;
-  out.point = a;
+  TrianglePoint out;  // non-finite input: point (0,0,0), distance +inf
   if (!is_finite(p) || !is_finite(a) || !is_finite(b) || !is_finite(c)) return out;
   const detail::TrianglePointD r =
       detail::closest_point_on_triangle_d(detail::DVec3(p), detail::DVec3(a), detail::DVec3(b), detail::DVec3(c));
