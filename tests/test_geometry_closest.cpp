@@ -126,3 +126,68 @@ TEST_CASE("closest: coordinates near 1e20 and FLT_MAX give finite answers; NaN/i
     CHECK_FALSE(std::isnan(t.point.x));
   }
 }
+
+TEST_CASE("closest: planes, lines and segments against float64 (1e5 random each)") {
+  test::Rng rng(24);
+  for (int i = 0; i < 100000; ++i) {
+    const Vec3 p = rng.point_in({{-2, -2, -2}, {2, 2, 2}}), a = rng.point_in({{-1, -1, -1}, {1, 1, 1}}),
+               b = rng.point_in({{-1, -1, -1}, {1, 1, 1}});
+    const Vec3 n = rng.direction() * rng.uniform(0.1f, 10.0f);
+    const float c = rng.uniform(-1, 1);
+    // Plane: Q = P + (c - n.P) n / |n|^2.
+    const ref::D3 N = ref::d3(n), P = ref::d3(p);
+    const ref::D3 q = P + N * ((c - ref::dot(N, P)) / ref::dot(N, N));
+    const Vec3 got = closest_point_on_plane(p, n, c);
+    CHECK(ref::dist(ref::d3(got), q) <= 2.1e-7 * std::max(1.0, ref::norm(q)));
+    // 2D line.
+    const Vec2 g2 = closest_point_on_line(Vec2{p.x, p.y}, Vec2{n.x, n.y}, c);
+    const double nn2 = double(n.x) * n.x + double(n.y) * n.y, k = (c - (double(n.x) * p.x + double(n.y) * p.y)) / nn2;
+    CHECK(std::hypot(g2.x - (p.x + k * n.x), g2.y - (p.y + k * n.y)) <= 2.4e-7 * std::max(1.0, std::fabs(k) * 10));
+    // 3D line through a along b - a.
+    const ref::D3 A = ref::d3(a), D = ref::d3(b) - ref::d3(a);
+    const ref::D3 ql = A + D * (ref::dot(P - A, D) / ref::dot(D, D));
+    CHECK(ref::dist(ref::d3(closest_point_on_line(p, a, b - a)), ql) <= 4e-7 * std::max(1.0, ref::norm(ql)));
+    // Segment.
+    const SegmentPoint s = closest_point_on_segment(p, a, b);
+    const ref::D3 qs = ref::closest_on_segment(P, A, ref::d3(b));
+    CHECK(ref::dist(ref::d3(s.point), qs) <= 2.4e-7);
+    CHECK(std::fabs(s.distance - ref::dist(P, qs)) <= 1e-6 * ref::dist(P, qs) + 1e-7);
+    CHECK(ref::dist(ref::d3(a + (b - a) * s.t), qs) <= 1e-6);
+    const Vec2 s2 = closest_point_on_segment(Vec2{p.x, p.y}, Vec2{a.x, a.y}, Vec2{b.x, b.y});
+    const ref::D3 q2 = ref::closest_on_segment({p.x, p.y, 0}, {a.x, a.y, 0}, {b.x, b.y, 0});
+    CHECK(std::hypot(s2.x - q2.x, s2.y - q2.y) <= 2.4e-7);
+  }
+  // Named cases.
+  CHECK(closest_point_on_plane({1, 2, 3}, {0, 0, 1}, 1.0f) == Vec3{1, 2, 1});
+  CHECK(closest_point_on_plane({1, 2, 3}, {0, 0, 2}, 2.0f) == Vec3{1, 2, 1});  // non-unit normal: same plane z = 1
+  CHECK(closest_point_on_plane({1, 2, 3}, {0, 0, 0}, 1.0f) == Vec3{1, 2, 3});  // zero normal: p
+  CHECK(closest_point_on_plane({1, 2, 3}, {nan_f, 0, 0}, 1.0f) == Vec3{1, 2, 3});
+  CHECK(closest_point_on_point({1, 2, 3}, {4, 5, 6}) == Vec3{4, 5, 6});
+  CHECK(closest_point_on_segment({5, 1, 0}, {0, 0, 0}, {2, 0, 0}).point == Vec3{2, 0, 0});   // clamped to b
+  CHECK(closest_point_on_segment({-5, 1, 0}, {0, 0, 0}, {2, 0, 0}).point == Vec3{0, 0, 0});  // clamped to a
+  CHECK(closest_point_on_segment({1, 1, 0}, {0, 0, 0}, {2, 0, 0}).t == 0.5f);
+  CHECK(closest_point_on_segment({1, 1, 0}, {3, 3, 3}, {3, 3, 3}).point == Vec3{3, 3, 3});   // zero length
+  CHECK(closest_point_on_segment({nan_f, 1, 0}, {0, 0, 0}, {2, 0, 0}).distance == inf);
+  CHECK(closest_point_on_line({1, 5, 0}, {0, 0, 0}, {0, 0, 0}) == Vec3{0, 0, 0});
+}
+
+TEST_CASE("closest: 2D triangles: p inside is p, else the nearest edge (1e5 random, both windings)") {
+  test::Rng rng(25);
+  int inside = 0;
+  for (int i = 0; i < 100000; ++i) {
+    const Vec2 a{rng.uniform(-1, 1), rng.uniform(-1, 1)}, b{rng.uniform(-1, 1), rng.uniform(-1, 1)},
+        c{rng.uniform(-1, 1), rng.uniform(-1, 1)}, p{rng.uniform(-2, 2), rng.uniform(-2, 2)};
+    const Vec2 got = closest_point_on_triangle(p, a, b, c);
+    CHECK(got == closest_point_on_triangle(p, c, b, a));
+    double u, v;  // reference: the 3D region method on the z = 0 embedding
+    const ref::D3 q = ref::closest_on_triangle({p.x, p.y, 0}, {a.x, a.y, 0}, {b.x, b.y, 0}, {c.x, c.y, 0}, u, v);
+    CHECK(std::hypot(got.x - q.x, got.y - q.y) <= 3e-7);
+    if (got == p) ++inside;
+  }
+  CHECK(inside > 1000);
+  CHECK(closest_point_on_triangle(Vec2{0.25f, 0.25f}, Vec2{0, 0}, Vec2{1, 0}, Vec2{0, 1}) == Vec2{0.25f, 0.25f});
+  CHECK(closest_point_on_triangle(Vec2{0.5f, 0.5f}, Vec2{0, 0}, Vec2{1, 0}, Vec2{0, 1}) == Vec2{0.5f, 0.5f});  // edge
+  CHECK(closest_point_on_triangle(Vec2{2, 2}, Vec2{0, 0}, Vec2{1, 0}, Vec2{0, 1}) == Vec2{0.5f, 0.5f});
+  CHECK(closest_point_on_triangle(Vec2{0.5f, 1}, Vec2{0, 0}, Vec2{0, 0}, Vec2{1, 0}) == Vec2{0.5f, 0});  // a = b
+  CHECK(closest_point_on_triangle(Vec2{0.5f, 0}, Vec2{0, 0}, Vec2{2, 0}, Vec2{1, 0}) == Vec2{0.5f, 0});  // collinear
+}

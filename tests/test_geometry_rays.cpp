@@ -281,3 +281,33 @@ TEST_CASE("rays: slab test with zero, tiny and signed-zero direction components"
   CHECK_FALSE(intersect_ray_aabb({{0.5f, 0.5f, -1}, {0, 0, 1}}, Aabb{}).hit);
   CHECK_FALSE(intersect_ray_aabb({{0.5f, 0.5f, -1}, {0, 0, 1}}, Aabb{{0, nan_f, 0}, {1, 1, 1}}).hit);
 }
+
+TEST_CASE("rays: ray/plane against float64 (1e5 random), parallel and bad input") {
+  test::Rng rng(9);
+  int hits = 0;
+  for (int i = 0; i < 100000; ++i) {
+    const Vec3 o = rng.point_in({{-2, -2, -2}, {2, 2, 2}}), d = rng.direction() * rng.uniform(0.1f, 3.0f);
+    const Vec3 n = rng.direction();
+    const float c = rng.uniform(-1, 1);
+    const RayHit h = intersect_ray_plane({o, d, 0.0f, inf}, n, c);
+    const double nd = ref::dot(ref::d3(n), ref::d3(d)), t = (c - ref::dot(ref::d3(n), ref::d3(o))) / nd;
+    if (t < -1e-6 * std::fabs(t)) {
+      CHECK_FALSE(h.hit);
+      continue;
+    }
+    if (t < 1e-6) continue;  // within rounding of tmin
+    REQUIRE(h.hit);
+    ++hits;
+    CHECK(std::fabs(h.t - t) <= 1.2e-7 * std::fabs(t));
+  }
+  CHECK(hits > 30000);
+  CHECK(intersect_ray_plane({{0, 0, 5}, {0, 0, -1}}, {0, 0, 1}, 1.0f).t == 4.0f);
+  CHECK(intersect_ray_plane({{0, 0, 5}, {0, 0, -1}, 0.0f, 4.0f}, {0, 0, 1}, 1.0f).hit);  // at tmax
+  CHECK_FALSE(intersect_ray_plane({{0, 0, 5}, {0, 0, -1}, 0.0f, 3.99f}, {0, 0, 1}, 1.0f).hit);
+  CHECK_FALSE(intersect_ray_plane({{0, 0, 5}, {1, 0, 0}}, {0, 0, 1}, 1.0f).hit);  // parallel
+  CHECK_FALSE(intersect_ray_plane({{0, 0, 1}, {1, 0, 0}}, {0, 0, 1}, 1.0f).hit);  // in the plane
+  CHECK_FALSE(intersect_ray_plane({{0, 0, 5}, {0, 0, 1}}, {0, 0, 1}, 1.0f).hit);  // behind
+  CHECK_FALSE(intersect_ray_plane({{0, 0, 5}, {0, 0, -1}}, {0, 0, 0}, 1.0f).hit);
+  CHECK_FALSE(intersect_ray_plane({{0, 0, 5}, {0, 0, -1}}, {0, 0, 1}, nan_f).hit);
+  for (const Ray& r : bad_rays()) CHECK_FALSE(intersect_ray_plane(r, {0, 0, 1}, 0.5f).hit);
+}

@@ -30,4 +30,21 @@ D3 closest_on_segment(D3 p, D3 a, D3 b);
 /// Slab test in double for a ray with all direction components nonzero; returns the unclipped [tnear, tfar].
 bool ray_box(D3 o, D3 d, D3 lo, D3 hi, double& tnear, double& tfar);
 
+/// Moller 1997 interval test in double for two triangles that are not coplanar (returns false for coplanar pairs:
+/// callers use it only on general-position random pairs). Closed: touching counts.
+bool triangles_intersect(D3 a0, D3 a1, D3 a2, D3 b0, D3 b1, D3 b2);
+
+/// 2D triangle/triangle overlap in double for triangles in the plane z = 0 (x, y used): an edge pair crosses or a
+/// corner of one lies in the other. Closed.
+bool triangles_intersect_2d(D3 a0, D3 a1, D3 a2, D3 b0, D3 b1, D3 b2);
+
+/// 2D closed segment intersection in double (x, y used).
+bool segments_intersect_2d(D3 a, D3 b, D3 c, D3 d);
+
+/// Triangle/box overlap by clipping the triangle to the six half-spaces (Sutherland-Hodgman) in double.
+bool triangle_box(D3 a, D3 b, D3 c, D3 lo, D3 hi);
+
+/// Distance between segments [a, b] and [c, d] in double (sampling-free: Ericson 5.1.9 with clamping).
+double segment_segment_distance(D3 a, D3 b, D3 c, D3 d);
+
 }  // namespace mq::ref

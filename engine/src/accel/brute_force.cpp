@@ -79,3 +79,10 @@ void brute_force_triangles_within(const Mesh& mesh, std::span<const std::uint32_
 }
 
 }  // namespace mq::detail
+
+namespace mq {
+ClosestPoint closest_point_on_mesh(const Mesh& mesh, Vec3 p, float max_dist) {
+  const std::vector<std::uint32_t> prims = detail::finite_triangles(mesh);
+  return detail::brute_force_closest_point(mesh, prims, p, max_dist);
+}
+}  // namespace mq
