@@ -162,3 +162,128 @@ TEST_CASE("kdtree: bitwise identical for 1 and 2 threads, and fast on degenerate
                  << st.bytes_per_triangle << " B/tri, " << st.build_seconds * 1e3 << " ms");
   }
 }
+
+namespace {
+
+Aabb query_box(const Mesh& m) {
+  Aabb b = test::bounds(m);
+  if (b.is_empty()) {
+    b.lo = {0, 0, 0};
+    b.hi = {1, 1, 1};
+  }
+  return b;
+}
+
+// Rays for one mesh: random, camera, degenerate, and rays whose tmin / tmax sit exactly on a hit.
+std::vector<Ray> query_rays(const Scene& naive, std::uint64_t seed, std::size_t n) {
+  const Aabb box = query_box(naive.mesh());
+  std::vector<Ray> rays = test::random_rays(seed, n, box);
+  const std::vector<Ray> cam = test::camera_rays(box, 16, 16);
+  rays.insert(rays.end(), cam.begin(), cam.end());
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  const Vec3 c = (box.lo + box.hi) * 0.5f;
+  rays.push_back({{nan, 0, 0}, {1, 0, 0}, 0, inf});
+  rays.push_back({c, {0, 0, 0}, 0, inf});
+  rays.push_back({c, {inf, 1, 0}, 0, inf});
+  rays.push_back({c, {0, 0, 1}, 2, 1});
+  rays.push_back({c, {0, 0, 1}, -inf, inf});
+  rays.push_back({{c.x, c.y, box.lo.z - 1}, {0, 0, 1}, 0, inf});  // axis-parallel rays
+  rays.push_back({{box.lo.x - 1, c.y, c.z}, {1, 0, 0}, 0, inf});
+  const std::size_t base = rays.size();
+  for (std::size_t i = 0; i < base; i += 7) {
+    const Hit h = naive.intersect(rays[i]);
+    if (!h.is_hit()) continue;
+    Ray r = rays[i];
+    r.tmax = h.t;  // a hit exactly at tmax counts
+    rays.push_back(r);
+    r.tmin = h.t;  // ... and exactly at tmin
+    rays.push_back(r);
+    r.tmax = std::nextafter(h.t, -inf);  // tmin > tmax: a miss
+    rays.push_back(r);
+    Ray from_surface = rays[i];  // a ray starting on the surface
+    from_surface.origin = rays[i].origin + rays[i].direction * h.t;
+    from_surface.tmin = 0;
+    rays.push_back(from_surface);
+  }
+  return rays;
+}
+
+std::vector<Vec3> query_points(const Mesh& m, std::uint64_t seed, std::size_t n) {
+  std::vector<Vec3> pts = test::random_points(seed, n, query_box(m));
+  for (std::size_t i = 0; i < m.triangle_count(); i += std::max<std::size_t>(1, m.triangle_count() / 40)) {
+    if (!m.is_finite_triangle(i)) continue;
+    const Triangle t = m.triangle(i);
+    pts.push_back(t.v0);  // on a vertex
+    pts.push_back((t.v0 + t.v1 + t.v2) * (1.0f / 3.0f));  // on the surface
+  }
+  return pts;
+}
+
+void check_same_hit(const Hit& got, const Hit& want) {
+  CHECK(got.prim == want.prim);
+  CHECK(std::memcmp(&got.t, &want.t, sizeof(float)) == 0);
+  CHECK(std::memcmp(&got.u, &want.u, sizeof(float)) == 0);
+  CHECK(std::memcmp(&got.v, &want.v, sizeof(float)) == 0);
+}
+
+void check_same_point(const ClosestPoint& got, const ClosestPoint& want) {
+  CHECK(got.prim == want.prim);
+  CHECK(std::memcmp(&got, &want, sizeof(ClosestPoint)) == 0);
+}
+
+void check_against_naive(const Mesh& mesh, std::uint64_t seed, std::size_t n_rays, std::size_t n_points) {
+  const Scene naive = Scene::build(mesh, BuildOptions{.structure = Structure::naive});
+  const Scene kd = Scene::build(mesh, kd_options());
+  const std::vector<Ray> rays = query_rays(naive, seed, n_rays);
+  std::size_t hits = 0;
+  for (std::size_t i = 0; i < rays.size(); ++i) {
+    CAPTURE(i);
+    const Hit want = naive.intersect(rays[i]);
+    hits += want.is_hit() ? 1 : 0;
+    check_same_hit(kd.intersect(rays[i]), want);
+    CHECK(kd.occluded(rays[i]) == naive.occluded(rays[i]));
+  }
+  if (mesh.triangle_count() > 0 && n_rays > 0) CHECK(hits > 0);  // the rays exercise something
+
+  // Batch queries (the default TBB loop) give the single-query answers for any thread count.
+  for (int threads : {1, 2}) {
+    std::vector<Hit> batch(rays.size());
+    kd.intersect(rays, batch, QueryOptions{.threads = threads});
+    for (std::size_t i = 0; i < rays.size(); i += 3) check_same_hit(batch[i], kd.intersect(rays[i]));
+  }
+
+  const std::vector<Vec3> pts = query_points(mesh, seed + 1, n_points);
+  for (std::size_t i = 0; i < pts.size(); ++i) {
+    CAPTURE(i);
+    const ClosestPoint want = naive.closest_point(pts[i]);
+    check_same_point(kd.closest_point(pts[i]), want);
+    if (!want.is_found()) continue;
+    // max_dist inclusive at exactly the distance, and "none" just below it.
+    check_same_point(kd.closest_point(pts[i], want.distance), naive.closest_point(pts[i], want.distance));
+    const float below = std::nextafter(want.distance, 0.0f);
+    check_same_point(kd.closest_point(pts[i], below), naive.closest_point(pts[i], below));
+    if (i % 4 == 0) {
+      for (float r : {want.distance, want.distance * 2.0f + 1e-3f, want.distance * 10.0f})
+        CHECK(kd.triangles_within(pts[i], r) == naive.triangles_within(pts[i], r));
+    }
+  }
+}
+
+}  // namespace
+
+TEST_CASE("kdtree: ray by ray and point by point equal to the naive baseline") {
+  std::uint64_t seed = 1000;
+  for (const auto& [name, mesh] : test::standard_meshes(false)) {
+    CAPTURE(name);
+    check_against_naive(mesh, ++seed, 400, 150);
+  }
+}
+
+TEST_CASE("kdtree: large degenerate scenes equal the naive baseline") {
+  // 100k duplicates of one triangle, and a 100k sphere: fewer queries (the oracle is O(N) per query).
+  for (const auto& [name, mesh] : test::standard_meshes(true)) {
+    if (mesh.triangle_count() < 50000) continue;
+    CAPTURE(name);
+    check_against_naive(mesh, 77, 40, 10);
+  }
+}

@@ -22,10 +22,12 @@ struct KdCosts {
   }
 };
 
-/// Total triangle references in leaves are at most duplication_budget x (finite triangles): the builder stops
-/// splitting (makes leaves) where a split would exceed the budget share of its subtree. Embree allows 1.2x for its
-/// spatial splits; a KD-tree needs somewhat more for good trees, so we allow 1.5x (measured in the bench notes).
-inline constexpr double kd_duplication_budget = 1.5;
+/// Total triangle references in leaves are at most kd_duplication_budget x (finite triangles): the builder stops
+/// splitting (makes leaves) where a split would exceed its subtree's share of the budget (each split hands its spare
+/// budget to the children in proportion to their sizes, so the result does not depend on build order). Embree
+/// allows 1.2x for its spatial splits; a KD-tree needs more: measured SAH cost, 100k-triangle sphere, 1.5x -> 230,
+/// 2.0x -> 111 (100k soup: 280 -> 212), so we take 2.0x, the top of the 1.2-2x range the issue allows.
+inline constexpr double kd_duplication_budget = 2.0;
 
 /// The maximum depth for n triangles: 8 + 1.3 log2(n) (pbrt-v3's rule), at most 60.
 int kd_max_depth(std::uint64_t n);

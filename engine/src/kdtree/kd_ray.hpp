@@ -56,7 +56,7 @@ void kd_traverse(const KdTreeArrays& a, const KdRay& kr, Leaf&& leaf) {
     std::uint32_t node;
     float tnear, tfar;
   };
-  Entry stack[64];
+  Entry stack[kd_stack_size];
   int top = 0;
   float t_best = inf;
   std::uint32_t node = 0;

@@ -14,6 +14,10 @@
 
 namespace mq::detail {
 
+/// Traversal stacks hold this many entries: a tree may be at most this deep (the builder stays <= 60; a tree-file
+/// loader must reject deeper trees).
+inline constexpr int kd_stack_size = 64;
+
 struct KdTreeArrays {
   std::span<const KdNode> nodes;                ///< nodes[0] is the root; empty when no finite triangle exists
   std::span<const std::uint32_t> prim_indices;  ///< leaf triangle ids, leaf after leaf (a triangle may repeat)

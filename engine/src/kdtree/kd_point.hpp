@@ -1,0 +1,86 @@
+#pragma once
+// The KD-tree's proximity traversal (scalar): nearest-first over node boxes split from the root box, culling every
+// box farther than the current radius (Arya, Mount et al. 1998 style best-bin-first with a shrinking radius).
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <limits>
+
+#include "kdtree/kdtree_scene.hpp"
+
+namespace mq::detail {
+
+/// Squared distance from p to the box, in double (no overflow for coordinates up to float's range).
+inline double kd_box_distance2(Vec3 p, const Aabb& b) {
+  double d2 = 0.0;
+  for (int k = 0; k < 3; ++k) {
+    const double lo = b.lo[k], hi = b.hi[k], x = p[k];
+    const double d = x < lo ? lo - x : (x > hi ? x - hi : 0.0);
+    d2 += d * d;
+  }
+  return d2;
+}
+
+/// A bound on how much smaller than the true distance a triangle's computed float distance can be, for queries at p
+/// in a tree with root box `bounds` (generous: 64 ulps of the largest coordinate magnitude involved).
+inline double kd_distance_slack(Vec3 p, const Aabb& bounds) {
+  double m = 0.0;
+  for (int k = 0; k < 3; ++k)
+    m = std::max({m, std::fabs(double(p[k])), std::fabs(double(bounds.lo[k])), std::fabs(double(bounds.hi[k]))});
+  return 64.0 * std::numeric_limits<float>::epsilon() * m + std::numeric_limits<float>::min();
+}
+
+/// Visits the leaves whose boxes lie within `radius` (+ slack) of p, nearest box first. leaf(first, count, radius)
+/// tests the triangles prim_indices[first, first + count) and may shrink `radius`; boxes beyond the current radius
+/// are culled. radius = +inf visits every leaf.
+template <class Leaf>
+void kd_visit_near(const KdTreeArrays& a, Vec3 p, float radius, Leaf&& leaf) {
+  if (a.nodes.empty()) return;
+  const double slack = kd_distance_slack(p, a.bounds);
+  const auto beyond = [&](double d2) {
+    const double r = double(radius) + slack;
+    return d2 > r * r;
+  };
+  struct Entry {
+    std::uint32_t node;
+    double d2;
+    Aabb box;
+  };
+  Entry stack[kd_stack_size];
+  int top = 0;
+  std::uint32_t node = 0;
+  Aabb box = a.bounds;
+  double d2 = kd_box_distance2(p, box);
+  for (;;) {
+    if (!beyond(d2)) {
+      const KdNode n = a.nodes[node];
+      if (!n.is_leaf()) {
+        const int axis = n.axis();
+        const float s = n.split();
+        Aabb below = box, above = box;
+        if (axis == 0) below.hi.x = above.lo.x = s;
+        if (axis == 1) below.hi.y = above.lo.y = s;
+        if (axis == 2) below.hi.z = above.lo.z = s;
+        const double db = kd_box_distance2(p, below), da = kd_box_distance2(p, above);
+        // Nearer child first; the farther one waits on the stack with its distance.
+        const bool below_first = db <= da;
+        if (below_first) {
+          stack[top++] = {n.above_child(), da, above};
+          node = node + 1, box = below, d2 = db;
+        } else {
+          stack[top++] = {node + 1, db, below};
+          node = n.above_child(), box = above, d2 = da;
+        }
+        continue;
+      }
+      if (n.count() > 0) leaf(n.first(), n.count(), radius);
+    }
+    if (top == 0) return;
+    --top;
+    node = stack[top].node;
+    d2 = stack[top].d2;
+    box = stack[top].box;
+  }
+}
+
+}  // namespace mq::detail
