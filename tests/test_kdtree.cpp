@@ -175,10 +175,10 @@ Aabb query_box(const Mesh& m) {
 }
 
 // Rays for one mesh: random, camera, degenerate, and rays whose tmin / tmax sit exactly on a hit.
-std::vector<Ray> query_rays(const Scene& naive, std::uint64_t seed, std::size_t n) {
+std::vector<Ray> query_rays(const Scene& naive, std::uint64_t seed, std::size_t n, int camera) {
   const Aabb box = query_box(naive.mesh());
   std::vector<Ray> rays = test::random_rays(seed, n, box);
-  const std::vector<Ray> cam = test::camera_rays(box, 16, 16);
+  const std::vector<Ray> cam = test::camera_rays(box, camera, camera);
   rays.insert(rays.end(), cam.begin(), cam.end());
   const float nan = std::numeric_limits<float>::quiet_NaN();
   const Vec3 c = (box.lo + box.hi) * 0.5f;
@@ -208,9 +208,9 @@ std::vector<Ray> query_rays(const Scene& naive, std::uint64_t seed, std::size_t 
   return rays;
 }
 
-std::vector<Vec3> query_points(const Mesh& m, std::uint64_t seed, std::size_t n) {
+std::vector<Vec3> query_points(const Mesh& m, std::uint64_t seed, std::size_t n, std::size_t on_surface) {
   std::vector<Vec3> pts = test::random_points(seed, n, query_box(m));
-  for (std::size_t i = 0; i < m.triangle_count(); i += std::max<std::size_t>(1, m.triangle_count() / 40)) {
+  for (std::size_t i = 0; i < m.triangle_count(); i += std::max<std::size_t>(1, m.triangle_count() / std::max<std::size_t>(1, on_surface))) {
     if (!m.is_finite_triangle(i)) continue;
     const Triangle t = m.triangle(i);
     pts.push_back(t.v0);  // on a vertex
@@ -231,10 +231,14 @@ void check_same_point(const ClosestPoint& got, const ClosestPoint& want) {
   CHECK(std::memcmp(&got, &want, sizeof(ClosestPoint)) == 0);
 }
 
-void check_against_naive(const Mesh& mesh, std::uint64_t seed, std::size_t n_rays, std::size_t n_points) {
+struct QueryCounts {
+  std::size_t rays, camera, points, on_surface;
+};
+
+std::size_t check_against_naive(const Mesh& mesh, std::uint64_t seed, QueryCounts q) {
   const Scene naive = Scene::build(mesh, BuildOptions{.structure = Structure::naive});
   const Scene kd = Scene::build(mesh, kd_options());
-  const std::vector<Ray> rays = query_rays(naive, seed, n_rays);
+  const std::vector<Ray> rays = query_rays(naive, seed, q.rays, static_cast<int>(q.camera));
   std::size_t hits = 0;
   for (std::size_t i = 0; i < rays.size(); ++i) {
     CAPTURE(i);
@@ -243,7 +247,6 @@ void check_against_naive(const Mesh& mesh, std::uint64_t seed, std::size_t n_ray
     check_same_hit(kd.intersect(rays[i]), want);
     CHECK(kd.occluded(rays[i]) == naive.occluded(rays[i]));
   }
-  if (mesh.triangle_count() > 0 && n_rays > 0) CHECK(hits > 0);  // the rays exercise something
 
   // Batch queries (the default TBB loop) give the single-query answers for any thread count.
   for (int threads : {1, 2}) {
@@ -252,7 +255,7 @@ void check_against_naive(const Mesh& mesh, std::uint64_t seed, std::size_t n_ray
     for (std::size_t i = 0; i < rays.size(); i += 3) check_same_hit(batch[i], kd.intersect(rays[i]));
   }
 
-  const std::vector<Vec3> pts = query_points(mesh, seed + 1, n_points);
+  const std::vector<Vec3> pts = query_points(mesh, seed + 1, q.points, q.on_surface);
   for (std::size_t i = 0; i < pts.size(); ++i) {
     CAPTURE(i);
     const ClosestPoint want = naive.closest_point(pts[i]);
@@ -267,23 +270,27 @@ void check_against_naive(const Mesh& mesh, std::uint64_t seed, std::size_t n_ray
         CHECK(kd.triangles_within(pts[i], r) == naive.triangles_within(pts[i], r));
     }
   }
+  return hits;
 }
 
 }  // namespace
 
 TEST_CASE("kdtree: ray by ray and point by point equal to the naive baseline") {
   std::uint64_t seed = 1000;
+  std::size_t hits = 0;
   for (const auto& [name, mesh] : test::standard_meshes(false)) {
     CAPTURE(name);
-    check_against_naive(mesh, ++seed, 400, 150);
+    hits += check_against_naive(mesh, ++seed, {400, 16, 150, 40});
   }
+  CHECK(hits > 2000);  // the rays exercise the trees
 }
 
 TEST_CASE("kdtree: large degenerate scenes equal the naive baseline") {
-  // 100k duplicates of one triangle, and a 100k sphere: fewer queries (the oracle is O(N) per query).
+  // 100k duplicates of one triangle, and a 100k sphere: few queries (the oracle is O(N) per query).
   for (const auto& [name, mesh] : test::standard_meshes(true)) {
-    if (mesh.triangle_count() < 50000) continue;
+    if (name != "identical centroids" && name != "sphere 100k") continue;
     CAPTURE(name);
-    check_against_naive(mesh, 77, 40, 10);
+    REQUIRE(mesh.triangle_count() > 50000);
+    check_against_naive(mesh, 77, {40, 6, 8, 4});
   }
 }

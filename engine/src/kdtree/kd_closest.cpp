@@ -1,10 +1,52 @@
-// PLACEHOLDER until the geometry work lands closest_point_on_triangle on main.
+// KD-tree proximity queries: closest point (nearest-first, shrinking radius) and all triangles within a radius,
+// with exactly the naive baseline's per-triangle computations and tie rules (accel/brute_force.hpp).
+#include <cmath>
+
+#include "kdtree/kd_point.hpp"
 #include "kdtree/kdtree_scene.hpp"
+#include "math/closest_triangle.hpp"
+#include "meshquery/geometry.hpp"
+
 namespace mq::detail {
-ClosestPoint KdTreeScene::closest_point(Vec3, float) const {
-  throw Error("kdtree: closest_point not implemented yet (waiting for closest_point_on_triangle)");
+
+ClosestPoint KdTreeScene::closest_point(Vec3 p, float max_dist) const {
+  ClosestPoint out;
+  if (!is_finite(p) || !(max_dist >= 0.0f)) return out;
+  const DVec3 pd(p);
+  TrianglePointD best;
+  std::uint32_t best_prim = invalid_prim;
+  kd_visit_near(arrays_, p, max_dist, [&](std::uint32_t first, std::uint32_t count, float& radius) {
+    for (std::uint32_t i = first; i < first + count; ++i) {
+      const std::uint32_t prim = arrays_.prim_indices[i];
+      const Triangle tri = mesh().triangle(prim);
+      const TrianglePointD r = closest_point_on_triangle_d(pd, DVec3(tri.v0), DVec3(tri.v1), DVec3(tri.v2));
+      if (r.dist2 < best.dist2 || (r.dist2 == best.dist2 && prim < best_prim)) {
+        best = r;
+        best_prim = prim;
+      }
+    }
+    if (best_prim != invalid_prim) radius = std::fmin(radius, float(std::sqrt(best.dist2)));
+  });
+  if (best_prim == invalid_prim) return out;
+  const float distance = float(std::sqrt(best.dist2));
+  if (!(distance <= max_dist)) return out;
+  out.point = to_float(best.point);
+  out.distance = distance;
+  out.u = float(best.u);
+  out.v = float(best.v);
+  out.prim = best_prim;
+  return out;
 }
-void KdTreeScene::triangles_within(Vec3, float, std::vector<std::uint32_t>&) const {
-  throw Error("kdtree: triangles_within not implemented yet (waiting for closest_point_on_triangle)");
+
+void KdTreeScene::triangles_within(Vec3 p, float radius, std::vector<std::uint32_t>& out) const {
+  if (!is_finite(p) || !(radius >= 0.0f)) return;
+  kd_visit_near(arrays_, p, radius, [&](std::uint32_t first, std::uint32_t count, float&) {
+    for (std::uint32_t i = first; i < first + count; ++i) {
+      const std::uint32_t prim = arrays_.prim_indices[i];
+      const Triangle tri = mesh().triangle(prim);
+      if (closest_point_on_triangle(p, tri.v0, tri.v1, tri.v2).distance <= radius) out.push_back(prim);
+    }
+  });
 }
+
 }  // namespace mq::detail

@@ -21,13 +21,14 @@ inline double kd_box_distance2(Vec3 p, const Aabb& b) {
   return d2;
 }
 
-/// A bound on how much smaller than the true distance a triangle's computed float distance can be, for queries at p
-/// in a tree with root box `bounds` (generous: 64 ulps of the largest coordinate magnitude involved).
+/// A bound on the rounding in the per-triangle distances, for queries at p in a tree with root box `bounds`: the
+/// double computation (64 double ulps of the largest coordinate magnitude) plus the final rounding of a distance to
+/// float (4 float ulps of the radius, added by the caller).
 inline double kd_distance_slack(Vec3 p, const Aabb& bounds) {
   double m = 0.0;
   for (int k = 0; k < 3; ++k)
     m = std::max({m, std::fabs(double(p[k])), std::fabs(double(bounds.lo[k])), std::fabs(double(bounds.hi[k]))});
-  return 64.0 * std::numeric_limits<float>::epsilon() * m + std::numeric_limits<float>::min();
+  return 64.0 * std::numeric_limits<double>::epsilon() * m + std::numeric_limits<double>::min();
 }
 
 /// Visits the leaves whose boxes lie within `radius` (+ slack) of p, nearest box first. leaf(first, count, radius)
@@ -38,7 +39,7 @@ void kd_visit_near(const KdTreeArrays& a, Vec3 p, float radius, Leaf&& leaf) {
   if (a.nodes.empty()) return;
   const double slack = kd_distance_slack(p, a.bounds);
   const auto beyond = [&](double d2) {
-    const double r = double(radius) + slack;
+    const double r = double(radius) * (1.0 + 4.0 * std::numeric_limits<float>::epsilon()) + slack;
     return d2 > r * r;
   };
   struct Entry {

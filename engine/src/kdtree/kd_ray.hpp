@@ -2,39 +2,50 @@
 // The KD-tree's ray traversal kernel (scalar): per-ray setup and the front-to-back t-interval stack walk, with the
 // leaf work passed in as a callable.
 #include <cmath>
+#include <algorithm>
 #include <cstdint>
 #include <limits>
 
 #include "kdtree/kdtree_scene.hpp"
+#include "math/watertight.hpp"
 
 namespace mq::detail {
 
-/// Per-ray data for the traversal: reciprocal direction and the rounding-slack coefficients.
+/// Per-ray data for the traversal: the watertight test's setup, the reciprocal direction, and the rounding slack.
 struct KdRay {
   Ray ray;
+  WatertightRay w;  ///< the watertight test's per-ray constants; w.valid is false for rays that never hit
   float inv_d[3];
-  bool valid = false;
+  float t_slack = 0.0f;  ///< bound on the error of any triangle's computed hit t (set by kd_traverse)
 
-  explicit KdRay(const Ray& r);
-
-  /// The slack that widens a plane crossing at parameter t of the plane `s` on `axis`: a bound on the rounding
-  /// error of (s - o) * inv_d plus that of a triangle's computed hit t, scaled generously.
-  float slack(int axis, float s, float t) const {
-    constexpr float k = 64.0f * std::numeric_limits<float>::epsilon();
-    return k * ((std::fabs(ray.origin[axis]) + std::fabs(s)) * std::fabs(inv_d[axis]) + std::fabs(t));
+  explicit KdRay(const Ray& r) : ray(r), w(make_watertight_ray(r)) {
+    for (int k = 0; k < 3; ++k) inv_d[k] = 1.0f / r.direction[k];
   }
 
-  /// The ray/triangle test, exactly the one the naive baseline uses. Fills h (t, prim, u, v) on a hit.
-  bool hit_triangle(const Triangle& tri, std::uint32_t prim, Hit& h) const;
+  /// The slack that widens a crossing at parameter t of the plane `s` on `axis`: a generous bound on the rounding
+  /// error of (s - o) * inv_d, plus t_slack for the error of the hit t of a triangle near that plane.
+  float slack(int axis, float s, float t) const {
+    constexpr float k = 64.0f * std::numeric_limits<float>::epsilon();
+    return k * ((std::fabs(ray.origin[axis]) + std::fabs(s)) * std::fabs(inv_d[axis]) + std::fabs(t)) + t_slack;
+  }
 };
 
 /// Walks the leaves of the tree that the ray may touch, front to back. leaf(first, count, t_best) tests the
 /// triangles prim_indices[first, first + count), sets t_best to the closest accepted hit so far (or leaves it) and
 /// returns true to stop the walk (any-hit). Entries starting beyond t_best are skipped.
 template <class Leaf>
-void kd_traverse(const KdTreeArrays& a, const KdRay& kr, Leaf&& leaf) {
-  if (a.nodes.empty()) return;
+void kd_traverse(const KdTreeArrays& a, KdRay& kr, Leaf&& leaf) {
+  if (a.nodes.empty() || !kr.w.valid) return;
   const Ray& ray = kr.ray;
+  // A triangle's hit t is accurate to a few ulp of max |vertex - origin| / max |direction| (see watertight.hpp);
+  // bound that by the root box corners.
+  float reach = 0.0f, dmax = 0.0f;
+  for (int axis = 0; axis < 3; ++axis) {
+    reach = std::max({reach, std::fabs(a.bounds.lo[axis] - ray.origin[axis]),
+                      std::fabs(a.bounds.hi[axis] - ray.origin[axis])});
+    dmax = std::max(dmax, std::fabs(ray.direction[axis]));
+  }
+  kr.t_slack = 64.0f * std::numeric_limits<float>::epsilon() * 2.0f * (reach / dmax);
   // Clip the ray to the root box, widened by the slack.
   float tnear = ray.tmin, tfar = ray.tmax;
   for (int axis = 0; axis < 3; ++axis) {

@@ -16,14 +16,16 @@ namespace mq::detail {
 
 Hit KdTreeScene::intersect(const Ray& ray) const {
   Hit best;
-  const KdRay kr(ray);
-  if (!kr.valid) return best;
+  KdRay kr(ray);
   kd_traverse(arrays_, kr, [&](std::uint32_t first, std::uint32_t count, float& t_best) {
     for (std::uint32_t i = first; i < first + count; ++i) {
       const std::uint32_t prim = arrays_.prim_indices[i];
-      Hit h;
-      if (!kr.hit_triangle(mesh().triangle(prim), prim, h)) continue;
-      if (h.t < best.t || (h.t == best.t && prim < best.prim)) best = h;
+      const Triangle tri = mesh().triangle(prim);
+      TriangleHitT h;
+      // The naive loop's rule: smallest t, then the smallest prim id (a triangle may be met in several leaves).
+      if (intersect_watertight(kr.w, tri.v0, tri.v1, tri.v2, kr.w.tmax, h) &&
+          (h.t < best.t || (h.t == best.t && prim < best.prim)))
+        best = {h.t, prim, h.u, h.v};
     }
     t_best = best.t;
     return false;
@@ -32,16 +34,15 @@ Hit KdTreeScene::intersect(const Ray& ray) const {
 }
 
 bool KdTreeScene::occluded(const Ray& ray) const {
-  const KdRay kr(ray);
-  if (!kr.valid) return false;
+  KdRay kr(ray);
   bool hit = false;
   kd_traverse(arrays_, kr, [&](std::uint32_t first, std::uint32_t count, float&) {
-    for (std::uint32_t i = first; i < first + count; ++i) {
-      const std::uint32_t prim = arrays_.prim_indices[i];
-      Hit h;
-      if (kr.hit_triangle(mesh().triangle(prim), prim, h)) return hit = true;
+    for (std::uint32_t i = first; i < first + count && !hit; ++i) {
+      const Triangle tri = mesh().triangle(arrays_.prim_indices[i]);
+      TriangleHitT h;
+      hit = intersect_watertight(kr.w, tri.v0, tri.v1, tri.v2, kr.w.tmax, h);
     }
-    return false;
+    return hit;
   });
   return hit;
 }

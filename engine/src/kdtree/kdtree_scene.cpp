@@ -3,11 +3,48 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
+#include <string>
 
 #include "kdtree/kd_builder.hpp"
 #include "kdtree/kd_sah.hpp"
 
 namespace mq::detail {
+
+KdTreeScene::KdTreeScene(Mesh mesh, KdTreeArrays arrays) : SceneImpl(std::move(mesh)), arrays_(std::move(arrays)) {
+  const auto fail = [](const std::string& what) { throw Error("kdtree: invalid tree: " + what); };
+  const auto& nodes = arrays_.nodes;
+  const auto& prims = arrays_.prim_indices;
+  if (nodes.empty()) {
+    if (!prims.empty()) fail("triangle references without nodes");
+    return;
+  }
+  if (!is_finite(arrays_.bounds.lo) || !is_finite(arrays_.bounds.hi) || arrays_.bounds.is_empty())
+    fail("root bounds are empty or not finite");
+  if (nodes.size() > KdNode::max_index) fail("more than 2^30 nodes");
+  // Children always follow their parent (below = i + 1, above > i + 1), so one forward pass bounds every depth.
+  std::vector<std::uint8_t> depth(nodes.size(), 0);
+  depth[0] = 1;
+  for (std::size_t i = 0; i < nodes.size(); ++i) {
+    const KdNode& n = nodes[i];
+    if (depth[i] == 0) fail("node " + std::to_string(i) + " is not reachable");
+    if (n.is_leaf()) {
+      if (std::uint64_t(n.first()) + n.count() > prims.size()) fail("leaf " + std::to_string(i) + " out of range");
+      continue;
+    }
+    const std::uint64_t above = n.above_child();
+    if (above <= i + 1 || above >= nodes.size()) fail("node " + std::to_string(i) + " has a bad child index");
+    if (!std::isfinite(n.split())) fail("node " + std::to_string(i) + " has a non-finite split");
+    if (depth[i] >= kd_stack_size - 1) fail("deeper than " + std::to_string(kd_stack_size - 1));
+    const std::uint8_t d = static_cast<std::uint8_t>(depth[i] + 1);
+    if (depth[i + 1] != 0 || depth[above] != 0) fail("node " + std::to_string(i) + " shares a child");
+    depth[i + 1] = d;
+    depth[above] = d;
+  }
+  for (std::uint32_t p : prims)
+    if (p >= this->mesh().triangle_count() || !this->mesh().is_finite_triangle(p))
+      fail("reference to triangle " + std::to_string(p) + ", which is out of range or not finite");
+}
 
 std::shared_ptr<const KdTreeScene> KdTreeScene::build(Mesh mesh, const BuildOptions& options) {
   options.validate();

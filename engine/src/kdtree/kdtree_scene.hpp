@@ -29,9 +29,11 @@ struct KdTreeArrays {
 
 class KdTreeScene final : public SceneImpl {
  public:
-  /// Wraps already-built arrays (from the builder or a tree file). Precondition: the arrays are valid for `mesh`
-  /// (every node index, leaf range and prim id in range; a loader checks this before constructing).
-  KdTreeScene(Mesh mesh, KdTreeArrays arrays) : SceneImpl(std::move(mesh)), arrays_(std::move(arrays)) {}
+  /// Wraps already-built arrays (from the builder or a tree file) after checking them against `mesh`: every child
+  /// index points forward and in range, every leaf range lies in prim_indices, every prim id is a finite triangle
+  /// of the mesh, the depth is at most kd_stack_size - 1 and the bounds are finite. Throws mq::Error naming the
+  /// first problem (so a corrupt tree file can never make a query read out of bounds).
+  KdTreeScene(Mesh mesh, KdTreeArrays arrays);
 
   /// Builds the tree (kd_builder.cpp). Throws mq::Error on invalid options.
   static std::shared_ptr<const KdTreeScene> build(Mesh mesh, const BuildOptions& options);
