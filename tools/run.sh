@@ -4,7 +4,8 @@
 #   tools/run.sh build     deps + Release build in build/
 #   tools/run.sh demo      build + render the embedded default scene to out/demo.png, print throughput
 #   tools/run.sh test      build + the whole test suite (ctest)
-#   tools/run.sh bench     build + the benchmark suite (quick mode: MQ_BENCH_QUICK=1)
+#   tools/run.sh bench     build + the benchmark suite (quick mode: MQ_BENCH_QUICK=1 or --quick)
+#   tools/run.sh bench-report  build + full bench run, regenerating bench/RESULTS.md and bench/ratios.png
 #   tools/run.sh sanitize  the test suite under AddressSanitizer + UBSan (build-asan/), and the concurrency
 #                          tests under ThreadSanitizer (build-tsan/)
 # Environment: MQ_BUILD_DIR (default build), MQ_JOBS (default: all cores), MQ_CMAKE_ARGS (extra cmake flags).
@@ -19,6 +20,7 @@ packages=(
   libtbb-dev libxsimd-dev doctest-dev libbenchmark-dev       # engine and tests
   libassimp-dev libcli11-dev libstb-dev libxxhash-dev        # CLI: import, arguments, PNG, checksums
   libembree-dev libcgal-dev libfcl-dev libcgal-demo          # reference libraries and real meshes
+  gnuplot-nox                                                # bench/report.sh plot
   clang libclang-rt-14-dev                                   # fuzzers and sanitizer runtimes
 )
 
@@ -82,12 +84,18 @@ cmd_bench() {
   "$build_dir/bench/meshquery_bench" "$@"
 }
 
+cmd_bench_report() {
+  cmd_build
+  MQ_BUILD_DIR="$build_dir" "$root/bench/report.sh" "$@"
+}
+
 case "${1:-}" in
   deps) cmd_deps ;;
   build) cmd_build ;;
   test) cmd_test ;;
   demo) cmd_demo ;;
   bench) shift; cmd_bench "$@" ;;
+  bench-report) shift; cmd_bench_report "$@" ;;
   sanitize) cmd_sanitize ;;
-  *) echo "usage: tools/run.sh deps|build|demo|test|bench|sanitize" >&2; exit 2 ;;
+  *) echo "usage: tools/run.sh deps|build|demo|test|bench|bench-report|sanitize" >&2; exit 2 ;;
 esac

@@ -1,0 +1,107 @@
+// Build cases: meshquery's BVH4/BVH8/KD-tree against Embree 3's medium (default, binned SAH) and high quality
+// builders, on 1 thread and on all threads. Counters: Mtris/s and bytes per triangle.
+#include <set>
+
+#include "bench_cases.hpp"
+#include "bench_compare.hpp"
+#include "bench_context.hpp"
+#include "bench_queries.hpp"
+#include "bench_registry.hpp"
+
+namespace mqb {
+namespace {
+
+void tris_counter(benchmark::State& st, std::size_t tris, double bytes) {
+  st.counters["Mtris/s"] = benchmark::Counter(static_cast<double>(tris) / 1e6, benchmark::Counter::kIsIterationInvariantRate);
+  st.counters["B/tri"] = bytes / static_cast<double>(tris);
+}
+
+// The freshly built tree answers 2048 random rays like Embree (or, without Embree, like itself: nothing to check).
+void check_build(const std::string& name, const std::string& scene, const mq::Scene& built) {
+  static std::set<std::string> seen;
+  if (!seen.insert(name).second) return;
+#if MQB_HAVE_EMBREE
+  const auto rays = random_rays(bench_mesh(scene), 2048, 99);
+  std::vector<mq::Hit> mine(rays.size()), ref(rays.size());
+  built.intersect(rays, mine, {.threads = 1});
+  embree_scene(scene, EmbreeQuality::medium, false).intersect1(rays, ref, 1, false);
+  const Comparison c = compare_hits(mine, ref, 1e-5f * mq::length(bench_mesh(scene).bounds().extent()));
+  record_check(name + " (2048 random rays) vs embree", c.checked, c.mismatches, c.detail);
+#else
+  (void)scene, (void)built;
+  record_check(name, 0, 0, "no reference available");
+#endif
+}
+
+std::string add_mq_build(const std::string& scene, mq::Structure structure, int width, int threads) {
+  const std::string name = case_name("build", scene, "mq." + structure_label(structure, width), threads);
+  add_case(name, [=](benchmark::State& st) {
+    const mq::Mesh& mesh = mq_mesh(scene);
+    const mq::BuildOptions opt{.structure = structure, .width = width, .threads = threads};
+    std::optional<mq::Scene> built;
+    if (!try_mq(st, [&] { built = mq::Scene::build(mesh, opt); })) return;
+    try {
+      check_build(name, scene, *built);
+    } catch (const std::exception& e) {
+      record_check(name, 0, 0, std::string("trace failed: ") + e.what());
+    }
+    for (auto _ : st) {
+      st.PauseTiming();
+      built.reset();  // freeing the previous tree is not part of a build
+      st.ResumeTiming();
+      built = mq::Scene::build(mesh, opt);
+    }
+    tris_counter(st, mesh.triangle_count(), static_cast<double>(built->stats().bytes));
+  });
+  return name;
+}
+
+#if MQB_HAVE_EMBREE
+std::string add_embree_build(const std::string& scene, EmbreeQuality quality, int threads) {
+  const std::string name =
+      case_name("build", scene, quality == EmbreeQuality::high ? "embree.high" : "embree.medium", threads);
+  add_case(name, [=](benchmark::State& st) {
+    const BenchMesh& mesh = bench_mesh(scene);
+    std::unique_ptr<EmbreeRef> built;
+    for (auto _ : st) {
+      st.PauseTiming();
+      built.reset();
+      st.ResumeTiming();
+      built = std::make_unique<EmbreeRef>(mesh, quality, false, threads);
+    }
+    tris_counter(st, mesh.triangle_count(), static_cast<double>(built->bytes()));
+  });
+  return name;
+}
+#endif
+
+}  // namespace
+
+void register_build_cases(const SceneCases& s) {
+  using mq::Structure;
+  const std::vector<int> ts = thread_counts();
+  for (int t : ts) {
+    const std::string tag = ", " + s.scene + " t" + std::to_string(t);
+    const std::string b4 = add_mq_build(s.scene, Structure::bvh, 4, t);
+    const std::string b8 = add_mq_build(s.scene, Structure::bvh, 8, t);
+    std::string kd;
+    if (!s.big) kd = add_mq_build(s.scene, Structure::kdtree, 1, t);
+#if MQB_HAVE_EMBREE
+    const std::string em = add_embree_build(s.scene, EmbreeQuality::medium, t);
+    add_ratio("build bvh4 vs embree medium" + tag, b4, em, 1.5);
+    add_ratio("build bvh8 vs embree medium" + tag, b8, em, 1.5);
+    if (!kd.empty()) add_ratio("build kdtree vs embree medium" + tag, kd, em, 0);
+    if (!s.big) {
+      const std::string eh = add_embree_build(s.scene, EmbreeQuality::high, t);
+      add_ratio("build bvh8 vs embree high" + tag, b8, eh, 0);
+    }
+#endif
+  }
+  if (ts.size() > 1) {
+    const std::string N = std::to_string(ts.back());
+    add_ratio("build bvh8 " + N + " threads vs 1, " + s.scene, case_name("build", s.scene, "mq.bvh8", ts.back()),
+              case_name("build", s.scene, "mq.bvh8", 1), 0);
+  }
+}
+
+}  // namespace mqb

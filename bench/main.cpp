@@ -1,0 +1,139 @@
+// meshquery_bench: every case of the bench (build, trace, closest point, mesh-mesh, tree-file load), meshquery
+// and the reference libraries side by side in one run, then a summary of meshquery/reference speedups and of the
+// validations that ran before timing.
+//
+//   meshquery_bench [--quick] [--mq_summary=FILE.md] [--mq_tsv=FILE.tsv] [--mq_max_mismatch=F] [benchmark flags]
+//
+// --quick (or MQ_BENCH_QUICK=1): small scenes, 2 iterations per case: the CI smoke test, well under a minute.
+// Exits 1 when a validation found more than F (default 0.01) of its sample disagreeing.
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <fstream>
+#include <iostream>
+#include <sstream>
+#include <string>
+#include <thread>
+
+#include <unistd.h>
+
+#include "bench_cases.hpp"
+#include "bench_mesh.hpp"
+#include "bench_registry.hpp"
+
+#if MQB_HAVE_EMBREE
+#include "ref_embree.hpp"
+#endif
+
+namespace mqb {
+
+std::vector<int> thread_counts() {
+  if (config().max_threads > 1) return {1, config().max_threads};
+  return {1};
+}
+
+std::string case_name(const std::string& kind, const std::string& scene, const std::string& impl, int threads) {
+  return kind + "/" + scene + "/" + impl + "/t" + std::to_string(threads);
+}
+
+namespace {
+
+void register_all() {
+  std::vector<SceneCases> scenes;
+  std::vector<std::string> collide_scenes;
+  if (config().quick) {
+    scenes = {{"sphere20k"}, {"armadillo"}};
+    collide_scenes = {"armadillo"};
+  } else {
+    scenes = {{"sphere20k"}, {"armadillo"}, {"overlap"}, {"armadillo_s2"}, {"armadillo_s4", true}};
+    collide_scenes = {"armadillo", "armadillo_s1"};
+  }
+  for (const SceneCases& s : scenes) {
+    if (!bench_mesh_available(s.scene)) {
+      std::fprintf(stderr, "notice: scene %s unavailable: its cases are skipped\n", s.scene.c_str());
+      continue;
+    }
+    register_build_cases(s);
+    register_load_cases(s);
+    register_trace_cases(s);
+    register_closest_cases(s);
+  }
+  for (const std::string& sc : collide_scenes) {
+    if (!bench_mesh_available(sc)) {
+      std::fprintf(stderr, "notice: scene %s unavailable: collide cases skipped\n", sc.c_str());
+      continue;
+    }
+    register_collide_cases({sc});
+  }
+}
+
+void reference_notices() {
+#if MQB_HAVE_EMBREE
+  benchmark::AddCustomContext("embree", EmbreeRef::describe());
+#else
+  std::fprintf(stderr, "notice: Embree 3 not found at configure time (libembree-dev): Embree cases skipped\n");
+#endif
+#if MQB_HAVE_CGAL
+  benchmark::AddCustomContext("cgal", "CGAL AABB_tree, Epick kernel, -O2");
+#else
+  std::fprintf(stderr, "notice: CGAL not found at configure time (libcgal-dev): CGAL cases skipped\n");
+#endif
+#if MQB_HAVE_FCL
+  benchmark::AddCustomContext("fcl", "FCL " MQB_FCL_VERSION " BVHModel<OBBRSS> double, all contacts");
+#else
+  std::fprintf(stderr, "notice: FCL not found at configure time (libfcl-dev): FCL cases skipped\n");
+#endif
+}
+
+}  // namespace
+}  // namespace mqb
+
+int main(int argc, char** argv) {
+  using namespace mqb;
+  std::string summary_path, tsv_path;
+  double max_mismatch = 0.01;
+  if (const char* q = std::getenv("MQ_BENCH_QUICK"); q && std::strcmp(q, "0") != 0 && *q) config().quick = true;
+  // Our flags first; the rest goes to Google Benchmark.
+  int kept = 1;
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    if (a == "--quick")
+      config().quick = true;
+    else if (a.rfind("--mq_summary=", 0) == 0)
+      summary_path = a.substr(13);
+    else if (a.rfind("--mq_tsv=", 0) == 0)
+      tsv_path = a.substr(9);
+    else if (a.rfind("--mq_max_mismatch=", 0) == 0)
+      max_mismatch = std::stod(a.substr(18));
+    else
+      argv[kept++] = argv[i];
+  }
+  argc = kept;
+  config().max_threads = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  benchmark::Initialize(&argc, argv);
+  if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 2;
+  benchmark::AddCustomContext("mode", config().quick ? "quick" : "full");
+  reference_notices();
+  register_all();
+
+  RatioReporter reporter(isatty(fileno(stdout)) ? benchmark::ConsoleReporter::OO_ColorTabular
+                                                 : benchmark::ConsoleReporter::OO_Tabular);
+  benchmark::RunSpecifiedBenchmarks(&reporter);
+  std::ostringstream summary;
+  reporter.write_summary(summary);
+  std::cout << "\n## meshquery / reference (speedup = reference time / meshquery time, same work)\n\n"
+            << summary.str() << std::flush;
+  if (!summary_path.empty()) std::ofstream(summary_path) << summary.str();
+  if (!tsv_path.empty()) {
+    std::ofstream tsv(tsv_path);
+    reporter.write_tsv(tsv);
+  }
+  benchmark::Shutdown();
+  const double worst = worst_mismatch_fraction();
+  if (worst > max_mismatch) {
+    std::fprintf(stderr, "meshquery_bench: a validation disagreed on %.2f%% of its sample (limit %.2f%%)\n",
+                 100 * worst, 100 * max_mismatch);
+    return 1;
+  }
+  return 0;
+}

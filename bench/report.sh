@@ -1,0 +1,58 @@
+#!/usr/bin/env bash
+# Regenerates bench/RESULTS.md and bench/ratios.png from one bench run.
+#   bench/report.sh [--quick] [extra meshquery_bench flags]      (tools/run.sh bench-report builds first)
+# Environment: MQ_BUILD_DIR (default build). Raw outputs (console, JSON, summary, TSV) go to $MQ_BUILD_DIR/bench/report.
+set -euo pipefail
+root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+build_dir="${MQ_BUILD_DIR:-$root/build}"
+bench="$build_dir/bench/meshquery_bench"
+out="$build_dir/bench/report"
+[ -x "$bench" ] || { echo "report.sh: $bench not built (tools/run.sh build)" >&2; exit 1; }
+mkdir -p "$out"
+
+commit="$(git -C "$root" rev-parse --short HEAD 2>/dev/null || echo unknown)"
+git -C "$root" diff --quiet HEAD 2>/dev/null || commit="$commit (with uncommitted changes)"
+load_before="$(cut -d' ' -f1-3 /proc/loadavg)"
+started="$(date -u '+%Y-%m-%d %H:%M UTC')"
+cmd="tools/run.sh bench-report${*:+ $*}"
+mode=full
+for a in "$@"; do [ "$a" = --quick ] && mode="quick (CI-sized: small scenes, 2 iterations per case)"; done
+
+set +e
+"$bench" "$@" --mq_summary="$out/summary.md" --mq_tsv="$out/ratios.tsv" \
+  --benchmark_out="$out/bench.json" --benchmark_out_format=json 2>&1 | tee "$out/console.txt"
+status=${PIPESTATUS[0]}
+set -e
+load_after="$(cut -d' ' -f1-3 /proc/loadavg)"
+[ -s "$out/summary.md" ] || { echo "report.sh: the bench wrote no summary (exit $status)" >&2; exit 1; }
+
+plot_line="(no plot: gnuplot not installed — apt-get install gnuplot-nox)"
+if [ "$(wc -l < "$out/ratios.tsv")" -le 1 ]; then
+  plot_line="(no plot: no ratio could be computed in this run)"
+elif command -v gnuplot >/dev/null; then
+  gnuplot -e "in='$out/ratios.tsv'; out='$root/bench/ratios.png'; title='meshquery speedup over Embree 3 / CGAL / FCL, commit $commit'" \
+    "$root/bench/plot.gp"
+  plot_line="![speedups](ratios.png)"
+fi
+
+cpu="$(lscpu | sed -n 's/^Model name: *//p' | head -1)"
+isa="$(grep -o -w -E 'avx512f|avx2' /proc/cpuinfo | sort -u | tr '\n' ' ')"
+{
+  echo "# Benchmark results"
+  echo
+  echo "Regenerate with \`$cmd\` (mode: $mode). Raw console output, JSON and the tables of the last"
+  echo "run are written to \`build/bench/report/\`."
+  echo
+  echo "- Run: $started, commit $commit, bench exit status $status"
+  echo "- Machine: $cpu, $(nproc) cores, $(free -g | awk '/^Mem:/{print $2}') GiB, ISA: $isa; Debian $(cat /etc/debian_version)"
+  echo "- Load average (1/5/15 min) before: $load_before, after: $load_after"
+  echo "- Speedup = reference wall time / meshquery wall time for the same queries on the same thread count in"
+  echo "  the same process (> 1: meshquery faster). Targets are the issues' goals."
+  echo
+  echo "$plot_line"
+  echo
+  cat "$out/summary.md"
+  if [ -f "$root/bench/NOTES.md" ]; then echo; cat "$root/bench/NOTES.md"; fi
+} > "$root/bench/RESULTS.md"
+echo "report.sh: wrote bench/RESULTS.md and bench/ratios.png" >&2
+exit "$status"
