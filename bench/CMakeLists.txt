@@ -15,6 +15,16 @@ target_link_libraries(meshquery_bench PRIVATE meshquery::engine benchmark::bench
 # The CGAL sample meshes are extracted here at run time (never into the source tree).
 target_compile_definitions(meshquery_bench PRIVATE MQB_DATA_DIR="${CMAKE_CURRENT_BINARY_DIR}/data")
 
+# Tree files: the load cases need mq::load_scene (io.hpp, the CLI issue); detected from the header itself.
+file(READ ${PROJECT_SOURCE_DIR}/engine/include/meshquery/io.hpp MQB_IO_HPP)
+string(FIND "${MQB_IO_HPP}" "Scene load_scene(" MQB_IO_AT)
+if(MQB_IO_AT GREATER -1)
+  target_compile_definitions(meshquery_bench PRIVATE MQB_HAVE_IO=1)
+else()
+  message(STATUS "bench: io.hpp has no load_scene yet: tree-file load cases report a skip")
+endif()
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/engine/include/meshquery/io.hpp)
+
 # Embree 3: C API, so it gets the same ISA flags as meshquery.
 find_package(embree 3 CONFIG QUIET)
 if(embree_FOUND)

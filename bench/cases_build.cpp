@@ -5,15 +5,19 @@
 #include "bench_cases.hpp"
 #include "bench_compare.hpp"
 #include "bench_context.hpp"
+#include "bench_memory.hpp"
 #include "bench_queries.hpp"
 #include "bench_registry.hpp"
 
 namespace mqb {
 namespace {
 
-void tris_counter(benchmark::State& st, std::size_t tris, double bytes) {
+// Mtris/s, bytes per triangle of the structure, and the peak resident memory the build added (MiB) over the
+// mesh and everything else already loaded.
+void tris_counter(benchmark::State& st, std::size_t tris, double bytes, const PeakMemory& peak) {
   st.counters["Mtris/s"] = benchmark::Counter(static_cast<double>(tris) / 1e6, benchmark::Counter::kIsIterationInvariantRate);
   st.counters["B/tri"] = bytes / static_cast<double>(tris);
+  st.counters["peakMiB"] = static_cast<double>(peak.rise()) / (1024.0 * 1024.0);
 }
 
 // The freshly built tree answers 2048 random rays like Embree (or, without Embree, like itself: nothing to check).
@@ -45,13 +49,15 @@ std::string add_mq_build(const std::string& scene, mq::Structure structure, int 
     } catch (const std::exception& e) {
       record_check(name, 0, 0, std::string("trace failed: ") + e.what());
     }
+    built.reset();
+    const PeakMemory peak;
     for (auto _ : st) {
       st.PauseTiming();
       built.reset();  // freeing the previous tree is not part of a build
       st.ResumeTiming();
       built = mq::Scene::build(mesh, opt);
     }
-    tris_counter(st, mesh.triangle_count(), static_cast<double>(built->stats().bytes));
+    tris_counter(st, mesh.triangle_count(), static_cast<double>(built->stats().bytes), peak);
   });
   return name;
 }
@@ -63,13 +69,14 @@ std::string add_embree_build(const std::string& scene, EmbreeQuality quality, in
   add_case(name, [=](benchmark::State& st) {
     const BenchMesh& mesh = bench_mesh(scene);
     std::unique_ptr<EmbreeRef> built;
+    const PeakMemory peak;
     for (auto _ : st) {
       st.PauseTiming();
       built.reset();
       st.ResumeTiming();
       built = std::make_unique<EmbreeRef>(mesh, quality, false, threads);
     }
-    tris_counter(st, mesh.triangle_count(), static_cast<double>(built->bytes()));
+    tris_counter(st, mesh.triangle_count(), static_cast<double>(built->bytes()), peak);
   });
   return name;
 }

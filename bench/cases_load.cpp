@@ -1,17 +1,103 @@
-// Tree-file load cases: loading a prebuilt tree against building the same tree (the CLI issue's target: load
-// at least 20x faster than build). Needs mq::save_scene / mq::load_scene from io.hpp (MQB_HAVE_IO).
+// Tree-file load cases: loading a prebuilt BVH8 tree file (mmap and into memory, both fully validated) against
+// building the same tree (the CLI issue's target: load at least 20x faster than build). Needs mq::save_scene /
+// mq::load_scene from io.hpp (MQB_HAVE_IO, detected at configure time).
+#include <filesystem>
+#include <set>
+
 #include "bench_cases.hpp"
+#include "bench_compare.hpp"
 #include "bench_context.hpp"
+#include "bench_queries.hpp"
 #include "bench_registry.hpp"
+
+#if MQB_HAVE_IO
+#include "meshquery/io.hpp"
+#endif
+
+#ifndef MQB_DATA_DIR
+#define MQB_DATA_DIR "bench_data"
+#endif
 
 namespace mqb {
 
-void register_load_cases(const SceneCases& s) {
-  const std::string name = case_name("load", s.scene, "mq.bvh8", 1);
-  add_case(name, [](benchmark::State& st) {
-    st.SkipWithError("meshquery: tree files (mq::load_scene in io.hpp) have not landed yet");
-  });
-  add_ratio("load vs build bvh8, " + s.scene + " t1", name, case_name("build", s.scene, "mq.bvh8", 1), 20);
+#if MQB_HAVE_IO
+namespace {
+
+// Writes the scene's BVH8 tree file once per run into the data directory; "" when meshquery cannot build it yet.
+std::string tree_file(const std::string& scene, std::string& error) {
+  static std::set<std::string> written;
+  const std::string path = std::string(MQB_DATA_DIR) + "/" + scene + ".bvh8.tree";
+  if (written.count(path)) return path;
+  const MqScene& ms = mq_scene(scene, mq::Structure::bvh, 8);
+  if (!ms.scene) {
+    error = ms.error;
+    return "";
+  }
+  std::filesystem::create_directories(MQB_DATA_DIR);
+  mq::save_scene(*ms.scene, path);
+  written.insert(path);
+  return path;
 }
+
+// The loaded tree answers 2048 random rays exactly like the tree it was saved from.
+void check_loaded(const std::string& name, const std::string& scene, const mq::Scene& loaded) {
+  static std::set<std::string> seen;
+  if (!seen.insert(name).second) return;
+  const auto rays = random_rays(bench_mesh(scene), 2048, 5);
+  std::vector<mq::Hit> a(rays.size()), b(rays.size());
+  mq_scene(scene, mq::Structure::bvh, 8).scene->intersect(rays, a, {.threads = 1});
+  loaded.intersect(rays, b, {.threads = 1});
+  const Comparison c = compare_hits(b, a, 0.0f);
+  record_check(name + " vs the built tree", c.checked, c.mismatches, c.detail);
+}
+
+std::string add_load_case(const std::string& scene, mq::LoadMode mode) {
+  const std::string name = case_name("load", scene, mode == mq::LoadMode::mmap ? "mq.bvh8.mmap" : "mq.bvh8.memory", 1);
+  add_case(name, [=](benchmark::State& st) {
+    std::string error;
+    std::string path;
+    if (!try_mq(st, [&] { path = tree_file(scene, error); })) return;
+    if (path.empty()) return st.SkipWithError(("meshquery: " + error).c_str());
+    std::optional<mq::Scene> loaded;
+    if (!try_mq(st, [&] {
+          loaded = mq::load_scene(path, mode);
+          check_loaded(name, scene, *loaded);
+        }))
+      return;
+    for (auto _ : st) {
+      st.PauseTiming();
+      loaded.reset();
+      st.ResumeTiming();
+      loaded = mq::load_scene(path, mode);
+    }
+    st.counters["MiB"] = static_cast<double>(std::filesystem::file_size(path)) / (1024.0 * 1024.0);
+  });
+  return name;
+}
+
+}  // namespace
+
+void register_load_cases(const SceneCases& s) {
+  const std::vector<int> ts = thread_counts();
+  for (mq::LoadMode mode : {mq::LoadMode::mmap, mq::LoadMode::memory}) {
+    const std::string name = add_load_case(s.scene, mode);
+    const char* m = mode == mq::LoadMode::mmap ? "mmap" : "memory";
+    for (int t : ts)
+      add_ratio(std::string("load (") + m + ") vs build bvh8, " + s.scene + " build t" + std::to_string(t), name,
+                case_name("build", s.scene, "mq.bvh8", t), 20);
+  }
+}
+
+#else
+
+void register_load_cases(const SceneCases& s) {
+  const std::string name = case_name("load", s.scene, "mq.bvh8.mmap", 1);
+  add_case(name, [](benchmark::State& st) {
+    st.SkipWithError("meshquery: tree files (mq::load_scene in io.hpp) had not landed when this was configured");
+  });
+  add_ratio("load (mmap) vs build bvh8, " + s.scene + " build t1", name, case_name("build", s.scene, "mq.bvh8", 1), 20);
+}
+
+#endif
 
 }  // namespace mqb
