@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <new>
 #include <string>
 
 #include "scene_impl.hpp"
@@ -57,6 +58,15 @@ Scene::Scene(std::shared_ptr<const detail::SceneImpl> impl) : impl_(std::move(im
 
 Scene Scene::build(Mesh mesh, const BuildOptions& options) {
   options.validate();
+  try {
+    return build_unchecked(std::move(mesh), options);
+  } catch (const std::bad_alloc&) {
+    // Every builder releases what it allocated by RAII; only the error type changes here.
+    throw Error(std::string("build: out of memory while building the ") + to_string(options.structure));
+  }
+}
+
+Scene Scene::build_unchecked(Mesh mesh, const BuildOptions& options) {
   switch (options.structure) {
     case Structure::naive: return Scene(detail::make_naive_scene(std::move(mesh), options));
     case Structure::bbox: return Scene(detail::make_bbox_scene(std::move(mesh), options));
@@ -88,14 +98,21 @@ void Scene::occluded(std::span<const Ray> rays, std::span<std::uint8_t> out, con
   impl_->occluded(rays, out, options);
 }
 
-ClosestPoint Scene::closest_point(Vec3 p, float max_dist) const { return impl_->closest_point(p, max_dist); }
+ClosestPoint Scene::closest_point(Vec3 p, float max_dist) const {
+  if (!is_finite(p) || !(max_dist >= 0.0f)) return {};  // NaN/inf point, negative or NaN radius: nothing found
+  return impl_->closest_point(p, max_dist);
+}
 
 void Scene::closest_points(std::span<const Vec3> points, std::span<ClosestPoint> out, float max_dist,
                            const QueryOptions& options) const {
   if (out.size() != points.size())
     throw Error("closest_points: " + std::to_string(points.size()) + " points but room for " +
                 std::to_string(out.size()) + " results");
-  impl_->closest_points(points, out, max_dist, options);
+  if (!(max_dist >= 0.0f)) {
+    std::fill(out.begin(), out.end(), ClosestPoint{});
+    return;
+  }
+  impl_->closest_points(points, out, max_dist, options);  // implementations skip non-finite points themselves
 }
 
 std::vector<std::uint32_t> Scene::triangles_within(Vec3 p, float radius) const {
