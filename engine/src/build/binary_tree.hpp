@@ -1,10 +1,8 @@
 #pragma once
 // The intermediate binary BVH the binned SAH builder produces and collapse.hpp turns into W-wide nodes.
 #include <cstdint>
-#include <memory>
-#include <vector>
-
 #include "build/build_box.hpp"
+#include "build/large_allocator.hpp"
 #include "build/prim_refs.hpp"
 
 namespace mq::detail {
@@ -31,9 +29,8 @@ static_assert(sizeof(BinaryNode) == 32);
 /// A built binary tree. Empty (no nodes) when there were no usable triangles; otherwise slot 0 is the root.
 /// `refs` is the reference array in leaf order (each leaf's references are contiguous).
 struct BinaryTree {
-  std::unique_ptr<BinaryNode[]> nodes;  ///< 2 * refs.size() - 1 slots, sparsely used (never value-initialised)
-  std::size_t slot_count = 0;
-  std::vector<PrimRef> refs;
+  LargeVector<BinaryNode> nodes;  ///< 2 * refs.size() - 1 slots, sparsely used (never zero-filled)
+  LargeVector<PrimRef> refs;
 };
 
 }  // namespace mq::detail

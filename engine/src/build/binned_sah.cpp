@@ -258,9 +258,8 @@ BinaryTree build_binned_sah(PrimRefs input, const SahParams& params) {
   tree.refs = std::move(input.refs);
   const std::size_t n = tree.refs.size();
   if (n == 0) return tree;
-  tree.slot_count = 2 * n - 1;
-  tree.nodes.reset(new BinaryNode[tree.slot_count]);  // default-initialised: untouched slots cost no work
-  Builder builder(tree.refs.data(), tree.nodes.get(), params);
+  tree.nodes.resize(2 * n - 1);  // default-initialised: untouched slots cost no work
+  Builder builder(tree.refs.data(), tree.nodes.data(), params);
   builder.build(0, 0, n, input.bounds, input.centroid_bounds, 0);
   return tree;
 }

@@ -1,5 +1,6 @@
 #include "build/collapse.hpp"
 
+#include <cstring>
 #include <string>
 
 #include "build/executor.hpp"
@@ -14,6 +15,7 @@ struct LeafRecord {
 template <int W>
 WideNode<W> empty_node() {
   WideNode<W> n;
+  std::memset(&n, 0, sizeof n);  // the tail padding too: trees are compared (and saved) bytewise
   for (int i = 0; i < W; ++i) {
     n.lo_x[i] = n.lo_y[i] = n.lo_z[i] = inf;
     n.hi_x[i] = n.hi_y[i] = n.hi_z[i] = -inf;
@@ -25,7 +27,11 @@ WideNode<W> empty_node() {
 template <int W>
 class Collapser {
  public:
-  Collapser(const BinaryTree& tree, WideBvh<W>& out) : bin_(tree.nodes.get()), out_(out) {}
+  Collapser(const BinaryTree& tree, WideBvh<W>& out) : bin_(tree.nodes.data()), out_(out) {
+    // Typical sizes (leaves of ~half the maximum): growth beyond them is amortised.
+    leaves_.reserve(tree.refs.size() / 2 + 1);
+    out_.nodes.reserve(tree.refs.size() / (2 * (W - 1)) + 1);
+  }
 
   void run() {
     if (bin_[0].is_leaf()) {
@@ -37,7 +43,7 @@ class Collapser {
     }
   }
 
-  const std::vector<LeafRecord>& leaves() const { return leaves_; }
+  const LargeVector<LeafRecord>& leaves() const { return leaves_; }
   std::uint32_t block_count() const { return block_count_; }
 
  private:
@@ -97,7 +103,7 @@ class Collapser {
 
   const BinaryNode* bin_;
   WideBvh<W>& out_;
-  std::vector<LeafRecord> leaves_;
+  LargeVector<LeafRecord> leaves_;
   std::uint32_t block_count_ = 0;
 };
 

@@ -3,6 +3,7 @@
 #include <vector>
 
 #include "build/binary_tree.hpp"
+#include "build/large_allocator.hpp"
 #include "bvh/triangle_block.hpp"
 #include "bvh/wide_node.hpp"
 #include "meshquery/mesh.hpp"
@@ -11,8 +12,8 @@ namespace mq::detail {
 
 template <int W>
 struct WideBvh {
-  std::vector<WideNode<W>> nodes;         ///< nodes[0] is the root; empty for an empty binary tree
-  std::vector<TriangleBlock<W>> blocks;   ///< leaf blocks in leaf order
+  LargeVector<WideNode<W>> nodes;         ///< nodes[0] is the root; empty for an empty binary tree
+  LargeVector<TriangleBlock<W>> blocks;   ///< leaf blocks in leaf order
 };
 
 /// Collapses `tree` into W-wide nodes: starting from a binary node's two children, repeatedly opens the inner child

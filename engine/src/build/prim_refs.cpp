@@ -36,37 +36,35 @@ PrimRefs compute_prim_refs(const Mesh& mesh) {
   const std::size_t n = mesh.triangle_count();
   const std::size_t chunks = (n + chunk_size - 1) / chunk_size;
   std::vector<ChunkResult> partial(chunks);
-
-  // Pass 1: per-chunk counts of usable triangles (the fixed chunking makes the result thread-count independent).
-  parallel_for(chunks, 1, [&](std::size_t cb, std::size_t ce) {
-    for (std::size_t c = cb; c < ce; ++c)
-      for (std::size_t i = c * chunk_size, e = std::min(n, i + chunk_size); i < e; ++i)
-        partial[c].count += is_buildable(mesh.triangle(i)) ? 1 : 0;
-  });
-  std::vector<std::size_t> offset(chunks + 1, 0);
-  for (std::size_t c = 0; c < chunks; ++c) offset[c + 1] = offset[c] + partial[c].count;
-
-  // Pass 2: each chunk writes its slice of references (ascending ids) and its bounds.
   PrimRefs out;
-  out.refs.resize(offset[chunks]);
+  out.refs.resize(n);
+
+  // One pass: chunk c writes its usable references, in id order, from slot c * chunk_size on.
   parallel_for(chunks, 1, [&](std::size_t cb, std::size_t ce) {
     for (std::size_t c = cb; c < ce; ++c) {
-      std::size_t k = offset[c];
+      ChunkResult& r = partial[c];
+      PrimRef* dst = out.refs.data() + c * chunk_size;
       for (std::size_t i = c * chunk_size, e = std::min(n, i + chunk_size); i < e; ++i) {
-        Triangle t = mesh.triangle(i);
+        const Triangle t = mesh.triangle(i);
         if (!is_buildable(t)) continue;
-        PrimRef r = make_ref(t, static_cast<std::uint32_t>(i));
-        partial[c].bounds.grow(r.box);
-        grow_centroid(partial[c].centroid_bounds, r);
-        out.refs[k++] = r;
+        const PrimRef ref = make_ref(t, static_cast<std::uint32_t>(i));
+        r.bounds.grow(ref.box);
+        grow_centroid(r.centroid_bounds, ref);
+        dst[r.count++] = ref;
       }
     }
   });
-  // min/max are exact, so merging in any order gives the same bits; we merge in chunk order anyway.
-  for (const ChunkResult& r : partial) {
-    out.bounds.grow(r.bounds);
-    out.centroid_bounds.grow(r.centroid_bounds);
+  // Close the gaps left by unusable triangles (none in the common case), in chunk order: deterministic.
+  std::size_t k = 0;
+  for (std::size_t c = 0; c < chunks; ++c) {
+    const std::size_t from = c * chunk_size;
+    if (k != from) std::copy(out.refs.begin() + from, out.refs.begin() + from + partial[c].count, out.refs.begin() + k);
+    k += partial[c].count;
+    // min/max are exact, so merging in any order gives the same bits; we merge in chunk order anyway.
+    out.bounds.grow(partial[c].bounds);
+    out.centroid_bounds.grow(partial[c].centroid_bounds);
   }
+  out.refs.resize(k);
   return out;
 }
 

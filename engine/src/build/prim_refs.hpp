@@ -5,6 +5,7 @@
 #include <vector>
 
 #include "build/build_box.hpp"
+#include "build/large_allocator.hpp"
 #include "meshquery/mesh.hpp"
 
 namespace mq::detail {
@@ -33,7 +34,7 @@ static_assert(sizeof(PrimRef) == 32);
 /// The references of the usable triangles in ascending id order, with the union of their boxes and of their
 /// centroids (lane 3 of both is meaningless).
 struct PrimRefs {
-  std::vector<PrimRef> refs;
+  LargeVector<PrimRef> refs;
   BuildBox bounds;
   BuildBox centroid_bounds;
 };
