@@ -52,7 +52,7 @@ void traverse(const BvhArrays<W>& a, const Ray& ray, TMax tmax, Leaf leaf) {
     std::uint32_t node;
     float tnear;
   };
-  Entry stack[64 * W];  // depth is bounded by the builder (< 100 levels of at most W - 1 pending siblings)
+  Entry stack[128 * W];  // depth is bounded by the builder (< 100 levels, each leaving < W pending siblings)
   int top = 0;
   stack[top++] = {0, ray.tmin};
   while (top > 0) {
@@ -70,7 +70,8 @@ void traverse(const BvhArrays<W>& a, const Ray& ray, TMax tmax, Leaf leaf) {
       if (hit_box(r, lo, hi, tmax(), tnear)) hits[count++] = {n.child[i], tnear};
     }
     // Nearest first: leaves are tested at once in that order; inner children are pushed far to near.
-    std::sort(hits, hits + count, [](const Entry& x, const Entry& y) { return x.tnear < y.tnear; });
+    for (int i = 1; i < count; ++i)  // insertion sort of at most W entries
+      for (int j = i; j > 0 && hits[j].tnear < hits[j - 1].tnear; --j) std::swap(hits[j], hits[j - 1]);
     for (int i = 0; i < count; ++i) {
       const std::uint32_t ref = hits[i].node;
       if (!ChildRef::is_leaf(ref) || hits[i].tnear > tmax()) continue;
