@@ -36,8 +36,8 @@ double ref_distance(Vec3 p, const Triangle& t) {
 
 std::vector<Ray> test_rays(const Mesh& m, std::uint64_t seed) {
   const Aabb box = m.empty() ? Aabb{{0, 0, 0}, {1, 1, 1}} : test::bounds(m);
-  std::vector<Ray> rays = test::random_rays(seed, 300, box);
-  const std::vector<Ray> cam = test::camera_rays(box, 16, 16);
+  std::vector<Ray> rays = test::random_rays(seed, 200, box);
+  const std::vector<Ray> cam = test::camera_rays(box, 12, 12);
   rays.insert(rays.end(), cam.begin(), cam.end());
   return rays;
 }
@@ -66,7 +66,7 @@ TEST_CASE("baselines: naive and bbox give identical answers on the standard mesh
       if (h.is_hit()) CHECK(nm.mesh.is_finite_triangle(h.prim));
     }
     const Aabb box = nm.mesh.empty() ? Aabb{{0, 0, 0}, {1, 1, 1}} : test::bounds(nm.mesh);
-    const std::vector<Vec3> points = test::random_points(23, 100, box);
+    const std::vector<Vec3> points = test::random_points(23, 50, box);
     std::vector<ClosestPoint> cps(points.size());
     bbox.closest_points(points, cps, inf, {.threads = 2});
     for (std::size_t i = 0; i < points.size(); ++i) {

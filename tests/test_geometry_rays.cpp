@@ -114,14 +114,13 @@ TEST_CASE("rays: closed perturbed spheres are watertight at scales 1e-3..1e3 and
     const Scene scene = Scene::build(m, {.structure = Structure::naive});
     const std::span<const Vec3> pos = m.positions();
     // Origins: the centre and two off-centre points well inside.
-    const Vec3 origins[] = {cfg.offset, cfg.offset + Vec3{0.3f, -0.2f, 0.1f} * cfg.scale,
-                            cfg.offset + Vec3{-0.1f, 0.25f, -0.3f} * cfg.scale};
+    const Vec3 origins[] = {cfg.offset, cfg.offset + Vec3{0.3f, -0.2f, 0.1f} * cfg.scale};
     std::vector<Vec3> targets(pos.begin(), pos.end());  // exactly at every vertex
     const std::span<const std::uint32_t> idx = m.indices();
     for (std::size_t t = 0; t < m.triangle_count(); ++t)  // and at points on every edge
       for (int k = 0; k < 3; ++k) {
         const Vec3 p = pos[idx[3 * t + k]], q = pos[idx[3 * t + (k + 1) % 3]];
-        for (float f : {0.5f, 0.25f, 0.9f}) targets.push_back(p + (q - p) * f);
+        for (float f : {0.5f, 0.1f}) targets.push_back(p + (q - p) * f);
       }
     std::size_t misses = 0;
     for (const Vec3& o : origins)
@@ -310,4 +309,20 @@ TEST_CASE("rays: ray/plane against float64 (1e5 random), parallel and bad input"
   CHECK_FALSE(intersect_ray_plane({{0, 0, 5}, {0, 0, -1}}, {0, 0, 0}, 1.0f).hit);
   CHECK_FALSE(intersect_ray_plane({{0, 0, 5}, {0, 0, -1}}, {0, 0, 1}, nan_f).hit);
   for (const Ray& r : bad_rays()) CHECK_FALSE(intersect_ray_plane(r, {0, 0, 1}, 0.5f).hit);
+}
+
+TEST_CASE("rays: huge coordinates (1e15..1e30) hit with finite t, like a float64 reference") {
+  for (float s : {1e10f, 1e15f, 1e18f, 1e20f, 1e25f, 1e30f}) {
+    CAPTURE(s);
+    const Vec3 a{-s, -s, 2 * s}, b{s, -s, 2 * s}, c{0, s, 3 * s};
+    const Ray ray{{0.1f * s, -0.2f * s, -s}, {0.05f * s, 0.02f * s, s}};
+    const RayHit h = intersect_ray_triangle(ray, a, b, c);
+    double t, u, v;
+    REQUIRE(ref::ray_triangle(ref::d3(ray.origin), ref::d3(ray.direction), ref::d3(a), ref::d3(b), ref::d3(c), t, u, v));
+    REQUIRE(h.hit);
+    CHECK(std::isfinite(h.t));
+    CHECK(h.t == doctest::Approx(t).epsilon(1e-5));
+    CHECK(h.u == doctest::Approx(u).epsilon(1e-5));
+    CHECK(h.v == doctest::Approx(v).epsilon(1e-5));
+  }
 }

@@ -33,11 +33,16 @@ struct RayHit {
   bool hit = false;
 };
 
-/// Watertight ray/triangle intersection (Woop, Benthin, Wald 2013): a ray crossing an edge or vertex shared by
-/// triangles hits at least one of them (both may report it); triangles with zero projected area (in particular any
-/// triangle with two coincident vertices) never hit; front and back faces both hit. The inside/outside decision is
-/// exact for the rounded ray-frame coordinates; t, u, v are within a few ulp of the exact values for the rounded
-/// frame (relative to max(|v_i - origin|) / |direction| for t). Hits exactly at tmin or tmax count.
+/// Watertight ray/triangle intersection (Woop, Benthin, Wald 2013; scalar reference in src/math/watertight.hpp):
+/// a ray crossing an edge or vertex shared by triangles hits at least one of them (both may report it). Front and
+/// back faces both hit. Hits exactly at tmin or tmax count; only finite t are reported.
+/// Zero-area policy: a triangle whose projection along the ray has exactly zero signed area never hits; this
+/// includes every triangle with two coincident corners and axis-aligned collinear ones. A triangle that is
+/// collinear only up to float rounding is a (sub-ulp) sliver and may be hit by rays passing within rounding of it.
+/// Tolerance: the inside/outside decision is exact for the ray-frame coordinates (vertices translated to the
+/// origin and sheared, each rounded once); t is within ~2e-7 * max|v_i - origin| / (|d| cos theta) of the exact
+/// value and u, v within ~2e-7 * cond / cos theta (theta: angle between d and the normal; cond = |e1||e2| / (2 area)),
+/// the bounds tested against float64 on 1e5 random cases.
 RayHit intersect_ray_triangle(const Ray& ray, Vec3 v0, Vec3 v1, Vec3 v2);
 
 /// The parameter interval [tnear, tfar] in which a ray is inside a box, clipped to [tmin, tmax].
@@ -48,19 +53,21 @@ struct RayInterval {
 
 /// Slab test (Kay & Kajiya 1986). Boxes are closed: a ray touching a face, edge or corner hits. Zero direction
 /// components are handled exactly (the ray is inside that slab iff its origin coordinate is in [lo, hi]); NaN/inf
-/// rays and empty or NaN boxes miss. tnear/tfar are rounded float values (about 1 ulp of |lo - origin| / |d|); a
-/// conservative caller widens them by a relative 2^-20 (see Scene's bbox structure).
+/// rays and empty or NaN boxes miss. Tolerance: tnear/tfar are each one float division (lo - o)/d with a rounded
+/// numerator, so within ~1 ulp of |lo - o| / |d|; the hit decision is exact for those rounded values, so a caller
+/// that must be conservative widens the interval (the bbox structure pads the box and widens by 2^-16).
 RayInterval intersect_ray_aabb(const Ray& ray, const Aabb& box);
 
 /// Ray/plane {x : dot(n, x) = c}: t = (c - dot(n, o)) / dot(n, d), computed in double and rounded once (t within
-/// 1 ulp of the exact value for the float inputs). n need not be unit length (c is then in units of |n|). A ray
-/// parallel to the plane (dot(n, d) == 0 exactly), including one lying in it, does not hit; nor does a zero or
-/// non-finite n or c. u = v = 0.
+/// ~1 ulp of the exact value for the float inputs, barring cancellation in c - dot(n, o)). n need not be unit
+/// length. A ray parallel to the plane (dot(n, d) evaluates to 0 in double, exactly 0 for axis-aligned cases),
+/// including one lying in it, does not hit; nor does a zero or non-finite n or c. u = v = 0.
 RayHit intersect_ray_plane(const Ray& ray, Vec3 n, float c);
 
 // ---------------------------------------------------------------------------------------------------------------
-// Closest points. Results are rounded once from a double computation: the returned point is within 1 ulp (per
-// coordinate) of the exact closest point of the float inputs, and `distance` within 1 ulp of |p - point|.
+// Closest points. Results are computed in double and rounded once: the returned point is within a few ulp (per
+// coordinate, relative to its magnitude) of the exact closest point of the float inputs, and `distance` within a
+// few ulp of the exact distance (tested against float64 references: <= 4e-7 absolute for unit-size inputs).
 // ---------------------------------------------------------------------------------------------------------------
 
 /// The closest point on a triangle: point = (1-u-v)*a + u*b + v*c, at Euclidean `distance` from the query.
@@ -87,7 +94,7 @@ ClosestPoint closest_point_on_mesh(const Mesh& mesh, Vec3 p, float max_dist = in
 constexpr Vec3 closest_point_on_point(Vec3 /*p*/, Vec3 q) { return q; }
 
 /// Closest point on the plane {x : dot(n, x) = c}: Q = P + (c - dot(n, P)) n / |n|^2 (= the textbook formula for a
-/// unit n). Computed in double, rounded once: within 1 ulp per coordinate. A zero or non-finite n, c or p
+/// unit n). Computed in double, rounded once: within a few ulp per coordinate. A zero or non-finite n, c or p
 /// returns p unchanged.
 Vec3 closest_point_on_plane(Vec3 p, Vec3 n, float c);
 /// Closest point on the 2D line {x : dot(n, x) = c}; same formula and tolerance as the 3D plane.
@@ -103,7 +110,7 @@ struct SegmentPoint {
   float distance = inf;
 };
 /// Closest point on segment [a, b]: the projection onto the line, clamped to the nearer endpoint when it falls
-/// outside. Computed in double, rounded once (point within 1 ulp, t within 1 ulp of the exact t). A zero-length
+/// outside. Computed in double, rounded once (point and t within a few ulp of the exact values). A zero-length
 /// segment gives a (t = 0). Non-finite input gives point (0,0,0), t = 0, distance +inf.
 SegmentPoint closest_point_on_segment(Vec3 p, Vec3 a, Vec3 b);
 /// 2D closest point on segment [a, b] (same rules); returns the point.

@@ -99,15 +99,18 @@ inline bool intersect_watertight(const WatertightRay& w, Vec3 v0, Vec3 v1, Vec3 
   float W = edge_function(B.x, B.y, A.x, A.y, certain);  // weight of v2
   if (certain) {
     if ((U < 0.0f || V < 0.0f || W < 0.0f) && (U > 0.0f || V > 0.0f || W > 0.0f)) return false;
-    const float det = U + V + W;
-    if (det == 0.0f) return false;
+    const float det = U + V + W;  // nonzero: same-signed terms, each > FLT_MIN in magnitude
     const float T = w.sz * (U * A.z + V * B.z + W * C.z);
-    const float t = T / det;
-    if (!(t >= w.tmin && t <= tmax)) return false;  // also rejects NaN
-    hit = {t, V / det, W / det};
-    return true;
+    // Overflow (coordinates beyond ~1e12 relative to the origin) falls through to double.
+    if (std::fabs(T) < FLT_MAX && std::fabs(det) < FLT_MAX) {
+      const float t = T / det;
+      if (!(t >= w.tmin && t <= tmax) || !std::isfinite(t)) return false;  // also rejects NaN
+      hit = {t, V / det, W / det};
+      return true;
+    }
   }
-  // Double fallback: float*float products are exact in double, one rounding keeps the sign.
+  // Double fallback: float*float products are exact in double, one rounding keeps the sign. Also taken when the
+  // float path overflows; the float signs of a "certain" path equal these exact signs, so nothing changes there.
   const double Ud = double(C.x) * B.y - double(C.y) * B.x;
   const double Vd = double(A.x) * C.y - double(A.y) * C.x;
   const double Wd = double(B.x) * A.y - double(B.y) * A.x;
@@ -116,7 +119,7 @@ inline bool intersect_watertight(const WatertightRay& w, Vec3 v0, Vec3 v1, Vec3 
   if (det == 0.0 || !std::isfinite(det)) return false;
   const double T = double(w.sz) * (Ud * A.z + Vd * B.z + Wd * C.z);
   const float t = float(T / det);
-  if (!(t >= w.tmin && t <= tmax)) return false;
+  if (!(t >= w.tmin && t <= tmax) || !std::isfinite(t)) return false;
   hit = {t, float(Vd / det), float(Wd / det)};
   return true;
 }
