@@ -5,15 +5,14 @@
 #include <limits>
 
 #include "build/executor.hpp"
+#include "simd/vfloat.hpp"
 
 namespace mq::detail {
 namespace {
 
 constexpr int max_bins = 32;
-constexpr int max_sah_depth = 64;                          // deeper: object median splits (bounded depth)
 constexpr std::size_t parallel_bin_threshold = 1u << 16;   // bin bigger ranges in parallel chunks...
 constexpr std::size_t bin_chunk = 1u << 14;                // ...of this size (fixed: thread-count independent)
-constexpr std::size_t parallel_task_threshold = 1u << 12;  // recurse into bigger ranges as parallel tasks
 
 /// Maps a reference's centroid to its bucket on each axis. An axis with scale 0 is flat (never split).
 struct Binner {
@@ -61,207 +60,203 @@ struct Bins {
   }
 };
 
+/// Grows each reference's bucket on every axis by its box. The bucket index is computed for the three axes at
+/// once with the same float operations as Binner::bin (so partition() agrees bit for bit), and each bucket box grows
+/// by two 4-lane min/max (lane 3 carries the id bits: min/max only, no arithmetic on it).
 void bin_range(const PrimRef* refs, std::size_t begin, std::size_t end, const Binner& binner, Bins& bins) {
+  using V = simd::vfloat<4>;
   bins.reset(binner.bins);
+  alignas(16) const float base4[4] = {binner.base[0], binner.base[1], binner.base[2], 0.0f};
+  alignas(16) const float scale4[4] = {binner.scale[0], binner.scale[1], binner.scale[2], 0.0f};
+  const V base = simd::load<4>(base4), scale = simd::load<4>(scale4);
+  const V last(binner.last), half(0.5f), zero(0.0f);
+  const auto xyz = simd::mask_from_bits<4>(0x7);
   for (std::size_t i = begin; i < end; ++i) {
-    const PrimRef& r = refs[i];
+    const V lo = simd::load<4>(refs[i].box.lo), hi = simd::load<4>(refs[i].box.hi);
+    const V c = half * simd::select<4>(xyz, lo, zero) + half * hi;
+    V k = (c - base) * scale;
+    k = simd::select<4>(k < last, k, last);  // also maps NaN (inf * 0 on a flat axis) to the last bucket
+    alignas(16) float kf[4];
+    simd::store<4>(kf, k);
     for (int a = 0; a < 3; ++a) {
-      int k = binner.bin(r, a);
-      bins.box[a][k].grow(r.box);
-      ++bins.count[a][k];
+      const int kb = static_cast<int>(kf[a]);
+      BuildBox& b = bins.box[a][kb];
+      simd::store<4>(b.lo, simd::min<4>(simd::load<4>(b.lo), lo));
+      simd::store<4>(b.hi, simd::max<4>(simd::load<4>(b.hi), hi));
+      ++bins.count[a][kb];
     }
   }
 }
 
-/// What to do with a range: a leaf, a split at an SAH plane (buckets 0..bin of `axis` go left), or an object
-/// median split (when all centroids coincide, or below max_sah_depth).
-struct Split {
-  enum Kind { leaf, sah, median } kind = leaf;
-  int axis = 0;
-  int bin = 0;
-  BuildBox left, right;  ///< sah: the children's boxes, from the buckets
-};
-
-class Builder {
- public:
-  Builder(PrimRef* refs, BinaryNode* nodes, const SahParams& p) : refs_(refs), nodes_(nodes), p_(p) {}
-
-  /// Builds the subtree over refs [begin, end) into `slot`; box and cbox are the range's box and centroid box.
-  void build(std::uint32_t slot, std::size_t begin, std::size_t end, const BuildBox& box, const BuildBox& cbox,
-             int depth) const {
-    BinaryNode& node = nodes_[slot];
-    for (int k = 0; k < 3; ++k) {
-      node.lo[k] = box.lo[k];
-      node.hi[k] = box.hi[k];
-    }
-    const Binner binner(cbox, p_.bins);
-    const Split split = choose_split(begin, end, box, binner, depth);
-    if (split.kind == Split::leaf) {
-      node.count = static_cast<std::uint32_t>(end - begin);
-      node.index = static_cast<std::uint32_t>(begin);
-      return;
-    }
-    BuildBox lbox, rbox, lcbox, rcbox;
-    std::size_t mid;
-    if (split.kind == Split::sah) {
-      mid = partition(begin, end, binner, split, lcbox, rcbox);
-      lbox = split.left;
-      rbox = split.right;
-    } else {
-      mid = median_split(begin, end, cbox);
-      bounds(begin, mid, lbox, lcbox);
-      bounds(mid, end, rbox, rcbox);
-    }
-    node.count = 0;
-    node.index = slot + 2 * static_cast<std::uint32_t>(mid - begin);
-    const std::uint32_t right = node.index;
-    auto left_task = [&] { build(slot + 1, begin, mid, lbox, lcbox, depth + 1); };
-    auto right_task = [&] { build(right, mid, end, rbox, rcbox, depth + 1); };
-    if (end - begin >= parallel_task_threshold) {
-      parallel_invoke(left_task, right_task);
-    } else {
-      left_task();
-      right_task();
-    }
-  }
-
- private:
-  double blocks(std::size_t n) const { return double((n + p_.block_width - 1) / p_.block_width); }
-
-  Split choose_split(std::size_t begin, std::size_t end, const BuildBox& box, const Binner& binner,
-                     int depth) const {
-    const std::size_t n = end - begin;
-    if (n == 1) return {};
-    const bool may_leaf = n <= static_cast<std::size_t>(p_.max_leaf_size);
-    // One block, and a node visit costing at least a block: no split can beat the leaf (split cost >= C_t).
-    if (may_leaf && blocks(n) == 1.0 && p_.traversal_cost >= p_.intersection_cost) return {};
-    Split best;
-    best.kind = Split::median;
-    double best_cost = std::numeric_limits<double>::infinity();
-    if (depth < max_sah_depth && binner.splittable())
-      best_cost = p_.traversal_cost * box.half_area() + find_sah_split(begin, end, binner, best);
-    // Both costs are scaled by the parent's half area (instead of dividing the children's areas by it).
-    const double leaf_cost = p_.intersection_cost * blocks(n) * box.half_area();
-    if (may_leaf && (best.kind == Split::median || leaf_cost <= best_cost)) return {};
-    return best;
-  }
-
-  /// Bins [begin, end) and evaluates the bins-1 planes of every splittable axis; returns the lowest children's cost
-  /// C_i (A_l blocks_l + A_r blocks_r) and
-  /// sets `best` (kind sah) when some plane has references on both sides. Ties: lowest axis, then lowest plane.
-  double find_sah_split(std::size_t begin, std::size_t end, const Binner& binner, Split& best) const {
-    Bins bins;
-    const std::size_t n = end - begin;
-    const int nb = binner.bins;
-    if (n >= parallel_bin_threshold) {
-      // Fixed chunks, merged in chunk order: the same bits for any thread count.
-      const std::size_t chunks = (n + bin_chunk - 1) / bin_chunk;
-      std::vector<Bins> partial(chunks);
-      parallel_for(chunks, 1, [&](std::size_t cb, std::size_t ce) {
-        for (std::size_t c = cb; c < ce; ++c)
-          bin_range(refs_, begin + c * bin_chunk, std::min(end, begin + (c + 1) * bin_chunk), binner, partial[c]);
-      });
-      bins = partial[0];
-      for (std::size_t c = 1; c < chunks; ++c) bins.add(partial[c], nb);
-    } else {
-      bin_range(refs_, begin, end, binner, bins);
-    }
-    double best_cost = std::numeric_limits<double>::infinity();
-    for (int a = 0; a < 3; ++a) {
-      if (binner.scale[a] == 0.0f) continue;
-      // Sweep from the right, recording the area and count of buckets k..nb-1.
-      double right_area[max_bins];
-      std::uint32_t right_count[max_bins];
-      BuildBox acc;
-      std::uint32_t cnt = 0;
-      for (int k = nb - 1; k > 0; --k) {
-        acc.grow(bins.box[a][k]);
-        cnt += bins.count[a][k];
-        right_area[k] = acc.half_area();
-        right_count[k] = cnt;
-      }
-      // Sweep from the left over the planes between bucket k and k+1.
-      acc = BuildBox{};
-      cnt = 0;
-      for (int k = 0; k < nb - 1; ++k) {
-        acc.grow(bins.box[a][k]);
-        cnt += bins.count[a][k];
-        if (cnt == 0 || right_count[k + 1] == 0) continue;
-        double cost = p_.intersection_cost *
-                      (acc.half_area() * blocks(cnt) + right_area[k + 1] * blocks(right_count[k + 1]));
-        if (cost < best_cost) {
-          best_cost = cost;
-          best.kind = Split::sah;
-          best.axis = a;
-          best.bin = k;
-        }
-      }
-    }
-    if (best.kind == Split::sah) {
-      for (int k = 0; k < nb; ++k) (k <= best.bin ? best.left : best.right).grow(bins.box[best.axis][k]);
-    }
-    return best_cost;
-  }
-
-  /// In-place two-sided partition by bucket; also grows the children's centroid boxes. Returns the split point.
-  std::size_t partition(std::size_t begin, std::size_t end, const Binner& binner, const Split& split,
-                        BuildBox& lcbox, BuildBox& rcbox) const {
-    auto goes_left = [&](const PrimRef& r) { return binner.bin(r, split.axis) <= split.bin; };
-    auto grow_c = [](BuildBox& cb, const PrimRef& r) {
-      float c[4] = {r.centroid(0), r.centroid(1), r.centroid(2), 0.0f};
-      cb.grow_point(c);
-    };
-    std::size_t i = begin, j = end;
-    for (;;) {
-      while (i < j && goes_left(refs_[i])) grow_c(lcbox, refs_[i++]);
-      while (i < j && !goes_left(refs_[j - 1])) grow_c(rcbox, refs_[--j]);
-      if (i >= j) break;
-      std::swap(refs_[i], refs_[j - 1]);
-      grow_c(lcbox, refs_[i++]);
-      grow_c(rcbox, refs_[--j]);
-    }
-    return i;
-  }
-
-  /// Splits at the median of the centroids on the widest centroid axis, ties broken by triangle id (so identical
-  /// centroids split by id). Deterministic: nth_element sees a strict total order.
-  std::size_t median_split(std::size_t begin, std::size_t end, const BuildBox& cbox) const {
-    int axis = 0;
-    for (int a = 1; a < 3; ++a)
-      if (cbox.extent(a) > cbox.extent(axis)) axis = a;
-    const std::size_t mid = begin + (end - begin) / 2;
-    std::nth_element(refs_ + begin, refs_ + mid, refs_ + end, [axis](const PrimRef& x, const PrimRef& y) {
-      float cx = x.centroid(axis), cy = y.centroid(axis);
-      return cx < cy || (cx == cy && x.id() < y.id());
-    });
-    return mid;
-  }
-
-  void bounds(std::size_t begin, std::size_t end, BuildBox& box, BuildBox& cbox) const {
-    for (std::size_t i = begin; i < end; ++i) {
-      const PrimRef& r = refs_[i];
-      box.grow(r.box);
-      float c[4] = {r.centroid(0), r.centroid(1), r.centroid(2), 0.0f};
-      cbox.grow_point(c);
-    }
-  }
-
-  PrimRef* refs_;
-  BinaryNode* nodes_;
-  const SahParams& p_;
-};
-
 }  // namespace
 
-BinaryTree build_binned_sah(PrimRefs input, const SahParams& params) {
-  BinaryTree tree;
-  tree.refs = std::move(input.refs);
-  const std::size_t n = tree.refs.size();
-  if (n == 0) return tree;
-  tree.nodes.resize(2 * n - 1);  // default-initialised: untouched slots cost no work
-  Builder builder(tree.refs.data(), tree.nodes.data(), params);
-  builder.build(0, 0, n, input.bounds, input.centroid_bounds, 0);
-  return tree;
+void BinnedSah::plan(BuildRange& r) const {
+  r.split = Split{};
+  const std::size_t n = r.size();
+  if (n == 1) return;
+  const bool may_leaf = n <= static_cast<std::size_t>(p_.max_leaf_size);
+  // One block, and a node visit costing at least a block: no split can beat the leaf (split cost >= C_t).
+  if (may_leaf && blocks(n) == 1.0 && p_.traversal_cost >= p_.intersection_cost) return;
+  Split best;
+  best.kind = Split::median;
+  double best_cost = std::numeric_limits<double>::infinity();
+  if (r.depth < max_sah_depth) best_cost = p_.traversal_cost * r.box.half_area() + find_sah_split(r, best);
+  // Both costs are scaled by the parent's half area (instead of dividing the children's areas by it).
+  const double leaf_cost = p_.intersection_cost * blocks(n) * r.box.half_area();
+  if (may_leaf && (best.kind == Split::median || leaf_cost <= best_cost)) return;
+  r.split = best;
+}
+
+void BinnedSah::split(const BuildRange& r, BuildRange& left, BuildRange& right) const {
+  left = BuildRange{};
+  right = BuildRange{};
+  std::size_t mid;
+  if (r.split.kind == Split::sah) {
+    mid = partition(r, left.cbox, right.cbox);
+    left.box = r.split.left;
+    right.box = r.split.right;
+  } else {
+    mid = median_split(r);
+    bounds(r.begin, mid, left.box, left.cbox);
+    bounds(mid, r.end, right.box, right.cbox);
+  }
+  left.begin = r.begin;
+  left.end = right.begin = mid;
+  right.end = r.end;
+  left.depth = right.depth = r.depth + 1;
+  plan(left);
+  plan(right);
+}
+
+/// Bins r and evaluates the bins-1 planes of every splittable axis; returns the lowest children's cost
+/// C_i (A_l blocks_l + A_r blocks_r) and sets `best` (kind sah) when some plane has references on both sides.
+double BinnedSah::find_sah_split(const BuildRange& r, Split& best) const {
+  const Binner binner(r.cbox, p_.bins);
+  double best_cost = std::numeric_limits<double>::infinity();
+  if (!binner.splittable()) return best_cost;
+  Bins bins;
+  const std::size_t n = r.size();
+  const int nb = binner.bins;
+  if (n >= parallel_bin_threshold) {
+    // Fixed chunks, merged in chunk order: the same bits for any thread count.
+    const std::size_t chunks = (n + bin_chunk - 1) / bin_chunk;
+    std::vector<Bins> partial(chunks);
+    parallel_for(chunks, 1, [&](std::size_t cb, std::size_t ce) {
+      for (std::size_t c = cb; c < ce; ++c)
+        bin_range(refs_, r.begin + c * bin_chunk, std::min(r.end, r.begin + (c + 1) * bin_chunk), binner,
+                  partial[c]);
+    });
+    bins = partial[0];
+    for (std::size_t c = 1; c < chunks; ++c) bins.add(partial[c], nb);
+  } else {
+    bin_range(refs_, r.begin, r.end, binner, bins);
+  }
+  for (int a = 0; a < 3; ++a) {
+    if (binner.scale[a] == 0.0f) continue;
+    // Sweep from the right, recording the area and count of buckets k..nb-1 (empty buckets change neither).
+    double right_area[max_bins];
+    std::uint32_t right_count[max_bins];
+    BuildBox acc;
+    std::uint32_t cnt = 0;
+    double area = 0.0;
+    for (int k = nb - 1; k > 0; --k) {
+      if (bins.count[a][k] != 0) {
+        acc.grow(bins.box[a][k]);
+        cnt += bins.count[a][k];
+        area = acc.half_area();
+      }
+      right_area[k] = area;
+      right_count[k] = cnt;
+    }
+    // Sweep from the left over the planes between bucket k and k+1. A plane after an empty bucket has the same
+    // sides (and cost) as the one before it, which wins the tie: skip it.
+    acc = BuildBox{};
+    cnt = 0;
+    for (int k = 0; k < nb - 1; ++k) {
+      if (bins.count[a][k] == 0) continue;
+      acc.grow(bins.box[a][k]);
+      cnt += bins.count[a][k];
+      if (right_count[k + 1] == 0) break;
+      const double cost = p_.intersection_cost *
+                          (acc.half_area() * blocks(cnt) + right_area[k + 1] * blocks(right_count[k + 1]));
+      if (cost < best_cost) {
+        best_cost = cost;
+        best.kind = Split::sah;
+        best.axis = a;
+        best.bin = k;
+      }
+    }
+  }
+  if (best.kind == Split::sah) {
+    for (int k = 0; k < nb; ++k) (k <= best.bin ? best.left : best.right).grow(bins.box[best.axis][k]);
+  }
+  return best_cost;
+}
+
+/// In-place two-sided partition by bucket; also grows the children's centroid boxes. Returns the split point.
+/// The centroid is computed as in Binner::bin (same float operations), so every reference lands on the side its
+/// bucket was counted on.
+std::size_t BinnedSah::partition(const BuildRange& r, BuildBox& lcbox, BuildBox& rcbox) const {
+  using V = simd::vfloat<4>;
+  const Binner binner(r.cbox, p_.bins);
+  const int axis = r.split.axis;
+  const float base = binner.base[axis], scale = binner.scale[axis], last = binner.last;
+  const float limit = float(r.split.bin);
+  const V half(0.5f), zero(0.0f);
+  const auto xyz = simd::mask_from_bits<4>(0x7);
+  V llo(inf), lhi(-inf), rlo(inf), rhi(-inf);
+  auto centroid = [&](const PrimRef& x) {
+    return half * simd::select<4>(xyz, simd::load<4>(x.box.lo), zero) + half * simd::load<4>(x.box.hi);
+  };
+  auto goes_left = [&](const V& c) {
+    const float k = (simd::lane<4>(c, axis) - base) * scale;
+    return float(static_cast<int>(k < last ? k : last)) <= limit;
+  };
+  std::size_t i = r.begin, j = r.end;
+  for (;;) {
+    V ci, cj;
+    while (i < j && goes_left(ci = centroid(refs_[i]))) {
+      llo = simd::min<4>(llo, ci), lhi = simd::max<4>(lhi, ci);
+      ++i;
+    }
+    while (i < j && !goes_left(cj = centroid(refs_[j - 1]))) {
+      rlo = simd::min<4>(rlo, cj), rhi = simd::max<4>(rhi, cj);
+      --j;
+    }
+    if (i >= j) break;
+    // refs_[i] goes right and refs_[j - 1] goes left: swap them.
+    std::swap(refs_[i], refs_[j - 1]);
+    rlo = simd::min<4>(rlo, ci), rhi = simd::max<4>(rhi, ci);
+    llo = simd::min<4>(llo, cj), lhi = simd::max<4>(lhi, cj);
+    ++i;
+    --j;
+  }
+  simd::store<4>(lcbox.lo, llo), simd::store<4>(lcbox.hi, lhi);
+  simd::store<4>(rcbox.lo, rlo), simd::store<4>(rcbox.hi, rhi);
+  return i;
+}
+
+/// Splits at the median of the centroids on the widest centroid axis, ties broken by triangle id (so identical
+/// centroids split by id). Deterministic: nth_element sees a strict total order.
+std::size_t BinnedSah::median_split(const BuildRange& r) const {
+  int axis = 0;
+  for (int a = 1; a < 3; ++a)
+    if (r.cbox.extent(a) > r.cbox.extent(axis)) axis = a;
+  const std::size_t mid = r.begin + r.size() / 2;
+  std::nth_element(refs_ + r.begin, refs_ + mid, refs_ + r.end, [axis](const PrimRef& x, const PrimRef& y) {
+    const float cx = x.centroid(axis), cy = y.centroid(axis);
+    return cx < cy || (cx == cy && x.id() < y.id());
+  });
+  return mid;
+}
+
+void BinnedSah::bounds(std::size_t begin, std::size_t end, BuildBox& box, BuildBox& cbox) const {
+  for (std::size_t i = begin; i < end; ++i) {
+    const PrimRef& x = refs_[i];
+    box.grow(x.box);
+    float c[4] = {x.centroid(0), x.centroid(1), x.centroid(2), 0.0f};
+    cbox.grow_point(c);
+  }
 }
 
 }  // namespace mq::detail

@@ -1,8 +1,9 @@
 #pragma once
-// Binary BVH construction with the binned surface area heuristic.
+// Binned surface area heuristic: decides how a range of primitive references splits, and partitions it in place.
 // Wald 2007, "On fast Construction of SAH-based Bounding Volume Hierarchies"; Pharr, Jakob, Humphreys,
 // "Physically Based Rendering" (4th ed.) 7.3 "Bounding Volume Hierarchies".
-#include "build/binary_tree.hpp"
+#include <cstddef>
+
 #include "build/prim_refs.hpp"
 
 namespace mq::detail {
@@ -10,14 +11,57 @@ namespace mq::detail {
 struct SahParams {
   int bins = 16;            ///< buckets per axis, 2..32
   int max_leaf_size = 8;    ///< 1..64; larger ranges are always split
-  int block_width = 8;      ///< leaf cost counts ceil(n / block_width) triangle blocks
+  int block_width = 8;      ///< leaf cost counts ceil(n / block_width) triangle blocks; a power of two
   double traversal_cost = 1.0;
   double intersection_cost = 1.0;  ///< per triangle block
 };
 
-/// Builds the binary tree over `input` (consumed: its references are partitioned in place and moved into the
-/// result). Task-parallel through executor.hpp (call inside with_threads); the result is bitwise identical for any
-/// thread count. Depth is bounded: below depth 64 every split is an object median split, so depth <= 64 + log2(n).
-BinaryTree build_binned_sah(PrimRefs input, const SahParams& params);
+/// How a range splits: not at all (a leaf), at an SAH plane (buckets 0..bin of `axis` go left), or at the object
+/// median (all centroids coincide, or the range lies deeper than max_sah_depth: this bounds the depth).
+struct Split {
+  enum Kind { leaf, sah, median } kind = leaf;
+  int axis = 0;
+  int bin = 0;
+  BuildBox left, right;  ///< sah: the children's boxes, merged from the buckets
+};
+
+/// A range [begin, end) of the reference array with its box, centroid box, binary-tree depth and planned split.
+struct BuildRange {
+  std::size_t begin = 0, end = 0;
+  BuildBox box, cbox;
+  int depth = 0;
+  Split split;
+  std::size_t size() const { return end - begin; }
+};
+
+/// Below this binary depth every split is an object median split, so depth <= max_sah_depth + log2(n).
+inline constexpr int max_sah_depth = 64;
+
+class BinnedSah {
+ public:
+  BinnedSah(PrimRef* refs, const SahParams& params) : refs_(refs), p_(params) {
+    while ((1 << block_shift_) < p_.block_width) ++block_shift_;
+  }
+
+  /// Plans r.split: bins the centroids per axis in one pass (in fixed parallel chunks when large, merged in chunk
+  /// order, so the result does not depend on the thread count), evaluates the bins - 1 planes of each axis and
+  /// takes the cheapest (ties: lowest axis, then plane); a leaf when r fits a leaf and no plane beats the leaf
+  /// cost C_i * ceil(n / block_width) * area.
+  void plan(BuildRange& r) const;
+
+  /// Partitions r (planned, not a leaf) in place into `left` and `right`, both planned.
+  void split(const BuildRange& r, BuildRange& left, BuildRange& right) const;
+
+ private:
+  double blocks(std::size_t n) const { return double((n + p_.block_width - 1) >> block_shift_); }
+  double find_sah_split(const BuildRange& r, Split& best) const;
+  std::size_t partition(const BuildRange& r, BuildBox& lcbox, BuildBox& rcbox) const;
+  std::size_t median_split(const BuildRange& r) const;
+  void bounds(std::size_t begin, std::size_t end, BuildBox& box, BuildBox& cbox) const;
+
+  PrimRef* refs_;
+  SahParams p_;
+  int block_shift_ = 0;
+};
 
 }  // namespace mq::detail

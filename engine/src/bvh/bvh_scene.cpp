@@ -1,13 +1,12 @@
-// BvhScene<W>::build (prim refs -> binned SAH binary tree -> W-wide collapse), the factory, and stats().
+// BvhScene<W>::build (prim refs -> binned SAH, collapsed to W-wide nodes -> triangle blocks), the factory, stats().
 #include "bvh/bvh_scene.hpp"
 
 #include <algorithm>
 #include <chrono>
 
-#include "build/binned_sah.hpp"
-#include "build/collapse.hpp"
 #include "build/executor.hpp"
 #include "build/prim_refs.hpp"
+#include "build/wide_builder.hpp"
 
 namespace mq::detail {
 namespace {
@@ -74,8 +73,7 @@ std::shared_ptr<const BvhScene<W>> BvhScene<W>::build(Mesh mesh, const BuildOpti
     params.block_width = W;
     params.traversal_cost = options.traversal_cost;
     params.intersection_cost = options.intersection_cost;
-    BinaryTree tree = build_binned_sah(compute_prim_refs(mesh), params);
-    storage->bvh = collapse_to_wide<W>(tree, mesh);
+    storage->bvh = build_wide_bvh<W>(compute_prim_refs(mesh), mesh, params);
   });
   BvhArrays<W> arrays;
   arrays.nodes = storage->bvh.nodes;

@@ -1,0 +1,194 @@
+#include "build/wide_builder.hpp"
+
+#include <cstring>
+#include <string>
+
+#include "build/executor.hpp"
+
+namespace mq::detail {
+namespace {
+
+constexpr std::size_t parallel_task_threshold = 1u << 12;  // children with more references become parallel tasks
+
+/// A leaf found during the build: its references and where its ChildRef goes once blocks are numbered.
+struct LeafRecord {
+  std::uint32_t first_ref, count;
+  std::uint32_t node, lane;
+};
+
+/// The nodes and leaves one task produced; node indices are local (0 = the task's root).
+template <int W>
+struct LocalTree {
+  LargeVector<WideNode<W>> nodes;
+  LargeVector<LeafRecord> leaves;
+};
+
+template <int W>
+WideNode<W> empty_node() {
+  WideNode<W> n;
+  std::memset(&n, 0, sizeof n);  // the tail padding too: trees are compared (and saved) bytewise
+  for (int i = 0; i < W; ++i) {
+    n.lo_x[i] = n.lo_y[i] = n.lo_z[i] = inf;
+    n.hi_x[i] = n.hi_y[i] = n.hi_z[i] = -inf;
+    n.child[i] = ChildRef::empty;  // leaf lanes keep this until the blocks are numbered
+  }
+  return n;
+}
+
+/// Appends `sub` to `out`, shifting its node indices; returns the index of sub's root in `out`.
+template <int W>
+std::uint32_t splice(LocalTree<W>& out, const LocalTree<W>& sub) {
+  const auto offset = static_cast<std::uint32_t>(out.nodes.size());
+  for (WideNode<W> n : sub.nodes) {
+    for (int i = 0; i < W; ++i)
+      if (ChildRef::is_inner(n.child[i])) n.child[i] += offset;
+    out.nodes.push_back(n);
+  }
+  for (LeafRecord leaf : sub.leaves) {
+    leaf.node += offset;
+    out.leaves.push_back(leaf);
+  }
+  return offset;
+}
+
+template <int W>
+class WideBuilder {
+ public:
+  explicit WideBuilder(const BinnedSah& sah) : sah_(sah) {}
+
+  /// Builds the wide node for the planned inner range `r` (and its subtree) into `out`; returns its index.
+  std::uint32_t build_node(const BuildRange& r, LocalTree<W>& out) const {
+    // Collapse: open the inner child with the largest surface area (first on ties) until W children.
+    BuildRange kids[W];
+    int count = 1;
+    kids[0] = r;
+    while (count < W) {
+      int open = -1;
+      double open_area = -1.0;
+      for (int i = 0; i < count; ++i) {
+        if (kids[i].split.kind == Split::leaf) continue;
+        const double area = kids[i].box.half_area();
+        if (area > open_area) {
+          open = i;
+          open_area = area;
+        }
+      }
+      if (open < 0) break;
+      BuildRange left, right;
+      sah_.split(kids[open], left, right);
+      for (int i = count; i > open + 1; --i) kids[i] = kids[i - 1];
+      kids[open] = left;
+      kids[open + 1] = right;
+      ++count;
+    }
+
+    const auto index = static_cast<std::uint32_t>(out.nodes.size());
+    out.nodes.push_back(empty_node<W>());
+    for (int i = 0; i < count; ++i) {
+      WideNode<W>& n = out.nodes[index];
+      const BuildBox& b = kids[i].box;  // exact float min/max of the triangles' corners: conservative
+      n.lo_x[i] = b.lo[0], n.lo_y[i] = b.lo[1], n.lo_z[i] = b.lo[2];
+      n.hi_x[i] = b.hi[0], n.hi_y[i] = b.hi[1], n.hi_z[i] = b.hi[2];
+    }
+
+    // Leaves and small subtrees in lane order, here; big subtrees as parallel tasks, spliced in lane order.
+    int big[W];
+    int big_count = 0;
+    for (int i = 0; i < count; ++i) {
+      const BuildRange& k = kids[i];
+      if (k.split.kind == Split::leaf) {
+        out.leaves.push_back({static_cast<std::uint32_t>(k.begin), static_cast<std::uint32_t>(k.size()), index,
+                              static_cast<std::uint32_t>(i)});
+      } else if (k.size() >= parallel_task_threshold) {
+        big[big_count++] = i;
+      } else {
+        const std::uint32_t child = build_node(k, out);
+        out.nodes[index].child[i] = ChildRef::make_inner(child);
+      }
+    }
+    if (big_count > 0) {
+      LocalTree<W> sub[W];
+      parallel_for(std::size_t(big_count), 1, [&](std::size_t b, std::size_t e) {
+        for (std::size_t j = b; j < e; ++j) build_node(kids[big[j]], sub[j]);
+      });
+      for (int j = 0; j < big_count; ++j) out.nodes[index].child[big[j]] = ChildRef::make_inner(splice(out, sub[j]));
+    }
+    return index;
+  }
+
+ private:
+  const BinnedSah& sah_;
+};
+
+template <int W>
+void fill_block(TriangleBlock<W>& b, const Mesh& mesh, const PrimRef* refs, std::uint32_t count) {
+  for (std::uint32_t l = 0; l < W; ++l) {
+    // Padding lanes repeat lane 0's (finite) vertices with an invalid id.
+    const std::uint32_t prim = l < count ? refs[l].id() : invalid_prim;
+    const Triangle t = mesh.triangle(refs[l < count ? l : 0].id());
+    b.v0_x[l] = t.v0.x, b.v0_y[l] = t.v0.y, b.v0_z[l] = t.v0.z;
+    b.v1_x[l] = t.v1.x, b.v1_y[l] = t.v1.y, b.v1_z[l] = t.v1.z;
+    b.v2_x[l] = t.v2.x, b.v2_y[l] = t.v2.y, b.v2_z[l] = t.v2.z;
+    b.prim[l] = prim;
+  }
+}
+
+}  // namespace
+
+template <int W>
+WideBvh<W> build_wide_bvh(PrimRefs input, const Mesh& mesh, const SahParams& params) {
+  WideBvh<W> out;
+  LargeVector<PrimRef>& refs = input.refs;
+  if (refs.empty()) return out;
+  const BinnedSah sah(refs.data(), params);
+  BuildRange root;
+  root.begin = 0;
+  root.end = refs.size();
+  root.box = input.bounds;
+  root.cbox = input.centroid_bounds;
+  sah.plan(root);
+
+  LocalTree<W> tree;
+  tree.leaves.reserve(refs.size() / 2 + 1);
+  tree.nodes.reserve(refs.size() / (2 * (W - 1)) + 1);
+  if (root.split.kind == Split::leaf) {
+    // The whole tree is one leaf: lane 0 of a root node.
+    tree.nodes.push_back(empty_node<W>());
+    WideNode<W>& n = tree.nodes[0];
+    n.lo_x[0] = root.box.lo[0], n.lo_y[0] = root.box.lo[1], n.lo_z[0] = root.box.lo[2];
+    n.hi_x[0] = root.box.hi[0], n.hi_y[0] = root.box.hi[1], n.hi_z[0] = root.box.hi[2];
+    tree.leaves.push_back({0, static_cast<std::uint32_t>(refs.size()), 0, 0});
+  } else {
+    WideBuilder<W>(sah).build_node(root, tree);
+  }
+
+  // Number the blocks in leaf order and write the leaf references.
+  std::uint32_t block_count = 0;
+  for (LeafRecord& leaf : tree.leaves) {
+    const std::uint32_t blocks = (leaf.count + W - 1) / W;
+    if (blocks > ChildRef::max_leaf_blocks)  // max_leaf_size <= 64 and W >= 4 keep this unreachable
+      throw Error("bvh: a leaf of " + std::to_string(leaf.count) + " triangles needs more than " +
+                  std::to_string(ChildRef::max_leaf_blocks) + " blocks");
+    if (block_count > ChildRef::max_first_block)
+      throw Error("bvh: more than " + std::to_string(ChildRef::max_first_block) + " triangle blocks");
+    tree.nodes[leaf.node].child[leaf.lane] = ChildRef::make_leaf(block_count, blocks);
+    leaf.node = block_count;  // from here on: the leaf's first block
+    block_count += blocks;
+  }
+  out.blocks.resize(block_count);
+  parallel_for(tree.leaves.size(), 1024, [&](std::size_t begin, std::size_t end) {
+    for (std::size_t i = begin; i < end; ++i) {
+      const LeafRecord& leaf = tree.leaves[i];
+      for (std::uint32_t k = 0; k * W < leaf.count; ++k)
+        fill_block(out.blocks[leaf.node + k], mesh, refs.data() + leaf.first_ref + k * W,
+                   std::min<std::uint32_t>(W, leaf.count - k * W));
+    }
+  });
+  out.nodes = std::move(tree.nodes);
+  return out;
+}
+
+template WideBvh<4> build_wide_bvh<4>(PrimRefs, const Mesh&, const SahParams&);
+template WideBvh<8> build_wide_bvh<8>(PrimRefs, const Mesh&, const SahParams&);
+
+}  // namespace mq::detail
