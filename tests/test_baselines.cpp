@@ -187,3 +187,36 @@ TEST_CASE("baselines: closest hit picks the nearest, ties go to the lowest prim 
     CHECK(scene.triangles_within({0.2f, 0.2f, 1}, 1.0f) == std::vector<std::uint32_t>{1, 2});
   }
 }
+
+TEST_CASE("baselines: the bbox rejection is conservative at the box boundary (cube faces, far origins)") {
+  // A closed unit cube (12 triangles) whose faces ARE the bounding box; rays from far away aimed exactly at its
+  // corners and edge points, with tmin/tmax set exactly at the naive hit.
+  const std::vector<Vec3> corners = {{0, 0, 0}, {1, 0, 0}, {1, 1, 0}, {0, 1, 0}, {0, 0, 1}, {1, 0, 1}, {1, 1, 1}, {0, 1, 1}};
+  const std::vector<std::uint32_t> idx = {0, 2, 1, 0, 3, 2, 4, 5, 6, 4, 6, 7, 0, 1, 5, 0, 5, 4,
+                                          1, 2, 6, 1, 6, 5, 2, 3, 7, 2, 7, 6, 3, 0, 4, 3, 4, 7};
+  test::Rng rng(51);
+  for (float scale : {1e-3f, 1.0f, 1e3f})
+    for (Vec3 offset : {Vec3{}, Vec3{1e5f, -1e5f, 1e5f}}) {
+      if (offset.x != 0 && scale < 1.0f) continue;  // a 1e-3 cube at 1e5 collapses to one float point
+      std::vector<Vec3> pos;
+      for (Vec3 c : corners) pos.push_back(offset + c * scale);
+      const Mesh m = Mesh::from_indexed(pos, idx);
+      const Scene naive = Scene::build(m, {.structure = Structure::naive});
+      const Scene bbox = Scene::build(m, {.structure = Structure::bbox});
+      int hits = 0;
+      for (int i = 0; i < 3000; ++i) {
+        const Vec3 a = pos[rng.below(8)], b = pos[rng.below(8)];
+        const Vec3 target = i % 2 ? a : a + (b - a) * 0.5f;
+        const Vec3 o = offset + rng.direction() * (scale * rng.uniform(1.5f, 100.0f)) + Vec3{0.5f, 0.5f, 0.5f} * scale;
+        Ray r{o, target - o};
+        const Hit h = naive.intersect(r);
+        CHECK(same_hit(h, bbox.intersect(r)));
+        if (!h.is_hit()) continue;
+        ++hits;
+        r.tmin = r.tmax = h.t;  // exactly at the hit
+        CHECK(same_hit(naive.intersect(r), bbox.intersect(r)));
+        CHECK(bbox.occluded(r));
+      }
+      CHECK(hits > 2000);
+    }
+}

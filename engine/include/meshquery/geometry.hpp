@@ -43,6 +43,9 @@ struct RayHit {
 /// origin and sheared, each rounded once); t is within ~2e-7 * max|v_i - origin| / (|d| cos theta) of the exact
 /// value and u, v within ~2e-7 * cond / cos theta (theta: angle between d and the normal; cond = |e1||e2| / (2 area)),
 /// the bounds tested against float64 on 1e5 random cases.
+/// Secondary rays: a ray starting ON the triangle (e.g. at a computed hit point) with tmin = 0 may hit it again
+/// at t within that rounding of 0 (measured: about half of such rays do, at t <= ~1e-4 * |v_i| / |d| for grazing
+/// directions). Offset the origin along the normal or raise tmin; the engine does not guess an epsilon.
 RayHit intersect_ray_triangle(const Ray& ray, Vec3 v0, Vec3 v1, Vec3 v2);
 
 /// The parameter interval [tnear, tfar] in which a ray is inside a box, clipped to [tmin, tmax].
