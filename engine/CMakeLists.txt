@@ -1,6 +1,8 @@
 # The engine library: public headers in include/meshquery, everything else private in src/.
 # Sources are globbed so each concept can live in its own file without touching this list.
 file(GLOB_RECURSE MQ_ENGINE_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
+# Mesh import (Assimp) is its own target, meshquery::import, below: keep it out of the engine.
+list(FILTER MQ_ENGINE_SOURCES EXCLUDE REGEX "/src/io/import/")
 
 add_library(engine ${MQ_ENGINE_SOURCES})
 add_library(meshquery::engine ALIAS engine)
@@ -12,6 +14,23 @@ target_include_directories(engine
 target_compile_options(engine PRIVATE ${MQ_ARCH_FLAGS} ${MQ_WARNING_FLAGS})
 # TBB is an implementation detail (no TBB types in the API) but a static library must carry it.
 target_link_libraries(engine PUBLIC $<BUILD_INTERFACE:TBB::tbb> $<INSTALL_INTERFACE:TBB::tbb>)
+# Tree-file checksums: xxHash's XXH3 used header-only (XXH_INLINE_ALL), so nothing to link.
+find_path(MQ_XXHASH_INCLUDE_DIR xxhash.h)
+if(NOT MQ_XXHASH_INCLUDE_DIR)
+  message(FATAL_ERROR "meshquery needs xxhash.h: install the Debian package 'libxxhash-dev' "
+    "(apt-get install libxxhash-dev, or simply run tools/run.sh deps).")
+endif()
+target_include_directories(engine PRIVATE ${MQ_XXHASH_INCLUDE_DIR})
+
+# meshquery::import: import_mesh (io.hpp) through Assimp, for the CLI and tests. Not part of the installed package,
+# so consumers of meshquery::engine never need Assimp.
+mq_require(assimp libassimp-dev)
+file(GLOB MQ_IMPORT_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/io/import/*.cpp)
+add_library(import STATIC ${MQ_IMPORT_SOURCES})
+add_library(meshquery::import ALIAS import)
+set_target_properties(import PROPERTIES OUTPUT_NAME meshquery_import POSITION_INDEPENDENT_CODE ON)
+target_compile_options(import PRIVATE ${MQ_ARCH_FLAGS} ${MQ_WARNING_FLAGS})
+target_link_libraries(import PUBLIC engine PRIVATE assimp::assimp)
 
 # Installation and the CMake package: find_package(meshquery CONFIG) -> meshquery::engine
 include(GNUInstallDirs)

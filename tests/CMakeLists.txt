@@ -4,6 +4,7 @@ add_executable(meshquery_tests ${MQ_TEST_SOURCES})
 target_include_directories(meshquery_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/engine/src ${MQ_XSIMD_INCLUDE_DIRS})
 target_compile_options(meshquery_tests PRIVATE ${MQ_ARCH_FLAGS} ${MQ_WARNING_FLAGS})
 target_link_libraries(meshquery_tests PRIVATE meshquery::engine doctest::doctest TBB::tbb)
+target_link_libraries(meshquery_tests PRIVATE meshquery::import)  # import_mesh tests (test_io.cpp)
 add_test(NAME unit COMMAND meshquery_tests)
 
 # Installs the engine into a scratch prefix and builds a separate consumer project against it with

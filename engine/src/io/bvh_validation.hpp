@@ -1,0 +1,30 @@
+#pragma once
+// Structural validation of BVH arrays read from a tree file, before any query can touch them.
+#include <span>
+#include <string>
+
+#include "bvh/triangle_block.hpp"
+#include "bvh/wide_node.hpp"
+#include "meshquery/mesh.hpp"
+
+namespace mq::detail {
+
+/// Deepest tree (in nodes, root = 1) a loaded file may hold; deeper trees are rejected so fixed-size traversal
+/// stacks can never overflow.
+inline constexpr int max_loaded_tree_depth = 64;
+
+/// Throws mq::Error ("<name>: node 12 lane 3: ...") unless the arrays form a tree that every traversal can walk
+/// safely and that answers exactly like a fresh build over `mesh`:
+///  - nodes[0] is the root; every inner child index is in range and each node is reached exactly once (no cycles,
+///    no sharing, nothing unreachable), depth <= max_loaded_tree_depth;
+///  - empty lanes have the inverted box (lo = +inf, hi = -inf), used lanes a box with lo <= hi (no NaN);
+///  - every leaf range lies inside the block array and every block belongs to exactly one leaf;
+///  - every block lane holds invalid_prim (padding) or a prim id < triangle count, each prim at most once, whose
+///    three stored corners are bitwise the mesh's corners;
+///  - every lane box contains the exact bounds of the finite triangles below it.
+/// An empty node array must come with an empty block array.
+template <int W>
+void validate_bvh(const Mesh& mesh, std::span<const WideNode<W>> nodes, std::span<const TriangleBlock<W>> blocks,
+                  const std::string& name);
+
+}  // namespace mq::detail

@@ -1,0 +1,94 @@
+#include "io/file_bytes.hpp"
+
+#include <fcntl.h>
+#include <sys/mman.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstring>
+#include <new>
+
+#include "meshquery/types.hpp"
+
+namespace mq::detail {
+namespace {
+
+constexpr std::align_val_t buffer_alignment{64};
+
+struct AlignedBuffer {
+  std::byte* data = nullptr;
+  explicit AlignedBuffer(std::size_t size)
+      : data(static_cast<std::byte*>(::operator new(size == 0 ? 64 : size, buffer_alignment))) {}
+  ~AlignedBuffer() { ::operator delete(data, buffer_alignment); }
+  AlignedBuffer(const AlignedBuffer&) = delete;
+  AlignedBuffer& operator=(const AlignedBuffer&) = delete;
+};
+
+struct Mapping {
+  void* data = nullptr;
+  std::size_t size = 0;
+  ~Mapping() {
+    if (data != nullptr) ::munmap(data, size);
+  }
+};
+
+// Closes a descriptor on every path out of a function.
+struct Descriptor {
+  int fd = -1;
+  ~Descriptor() {
+    if (fd >= 0) ::close(fd);
+  }
+};
+
+std::string errno_text() { return std::strerror(errno); }
+
+// Opens `path` and returns its size; throws mq::Error naming the file.
+std::size_t open_regular(const std::string& path, Descriptor& d) {
+  d.fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+  if (d.fd < 0) throw Error(path + ": cannot open: " + errno_text());
+  struct stat st {};
+  if (::fstat(d.fd, &st) != 0) throw Error(path + ": cannot stat: " + errno_text());
+  if (!S_ISREG(st.st_mode)) throw Error(path + ": not a regular file");
+  return static_cast<std::size_t>(st.st_size);
+}
+
+}  // namespace
+
+FileBytes map_file(const std::string& path) {
+  Descriptor d;
+  const std::size_t size = open_regular(path, d);
+  if (size == 0) return {std::make_shared<int>(0), {}};
+  auto mapping = std::make_shared<Mapping>();
+  void* p = ::mmap(nullptr, size, PROT_READ, MAP_PRIVATE, d.fd, 0);
+  if (p == MAP_FAILED) throw Error(path + ": cannot map: " + errno_text());
+  mapping->data = p;
+  mapping->size = size;
+  const std::span<const std::byte> bytes(static_cast<const std::byte*>(p), size);
+  return {std::move(mapping), bytes};
+}
+
+FileBytes read_file(const std::string& path) {
+  Descriptor d;
+  const std::size_t size = open_regular(path, d);
+  auto buffer = std::make_shared<AlignedBuffer>(size);
+  std::size_t done = 0;
+  while (done < size) {
+    const ssize_t n = ::read(d.fd, buffer->data + done, size - done);
+    if (n < 0 && errno == EINTR) continue;
+    if (n < 0) throw Error(path + ": read failed: " + errno_text());
+    if (n == 0) break;  // the file shrank while reading: validation sees the short size
+    done += static_cast<std::size_t>(n);
+  }
+  const std::span<const std::byte> bytes(buffer->data, done);
+  return {std::move(buffer), bytes};
+}
+
+FileBytes copy_to_aligned(std::span<const std::byte> bytes) {
+  auto buffer = std::make_shared<AlignedBuffer>(bytes.size());
+  if (!bytes.empty()) std::memcpy(buffer->data, bytes.data(), bytes.size());
+  const std::span<const std::byte> view(buffer->data, bytes.size());
+  return {std::move(buffer), view};
+}
+
+}  // namespace mq::detail

@@ -1,0 +1,101 @@
+// Mesh import through Assimp (libassimp-dev). Lives in the separate target meshquery::import so the engine's link
+// interface stays free of Assimp.
+//
+// Order guarantee: primitive ids are the triangles in file order. We therefore ask Assimp for no post-processing
+// at all: aiProcess_Triangulate ear-clips polygons and re-picks the fan start of concave quads, JoinVertices /
+// FindDegenerates / SortByPType / PreTransformVertices reorder, merge or drop faces. We fan-triangulate each
+// polygon from its first vertex ourselves and concatenate aiScene::mMeshes in index order.
+#include <assimp/Importer.hpp>
+#include <assimp/scene.h>
+
+#include <filesystem>
+#include <string>
+#include <system_error>
+#include <vector>
+
+#include "meshquery/io.hpp"
+
+namespace mq {
+namespace {
+
+// World transform of the first node (depth-first, children in order) that references each mesh.
+void find_mesh_transforms(const aiNode* node, const aiMatrix4x4& parent, std::vector<aiMatrix4x4>& transform,
+                          std::vector<bool>& seen, int depth) {
+  if (node == nullptr || depth > 1024) return;
+  const aiMatrix4x4 world = parent * node->mTransformation;
+  for (unsigned i = 0; i < node->mNumMeshes; ++i) {
+    const unsigned m = node->mMeshes[i];
+    if (m < seen.size() && !seen[m]) {
+      seen[m] = true;
+      transform[m] = world;
+    }
+  }
+  for (unsigned c = 0; c < node->mNumChildren; ++c)
+    find_mesh_transforms(node->mChildren[c], world, transform, seen, depth + 1);
+}
+
+void append_mesh(const std::string& path, unsigned mesh_index, const aiMesh& mesh, const aiMatrix4x4& transform,
+                 std::vector<Vec3>& positions, std::vector<std::uint32_t>& indices) {
+  const std::size_t base = positions.size();
+  if (mesh.mVertices == nullptr && mesh.mNumVertices > 0)
+    throw Error(path + ": mesh " + std::to_string(mesh_index) + " has no vertex positions");
+  if (base + mesh.mNumVertices > 0xFFFFFFFFull)
+    throw Error(path + ": more than 2^32-1 vertices in total");
+  for (unsigned v = 0; v < mesh.mNumVertices; ++v) {
+    const aiVector3D p = transform * mesh.mVertices[v];
+    positions.push_back({p.x, p.y, p.z});
+  }
+  for (unsigned f = 0; f < mesh.mNumFaces; ++f) {
+    const aiFace& face = mesh.mFaces[f];
+    if (face.mNumIndices < 3) continue;  // points and lines are not triangles
+    for (unsigned k = 0; k < face.mNumIndices; ++k) {
+      if (face.mIndices[k] >= mesh.mNumVertices)
+        throw Error(path + ": mesh " + std::to_string(mesh_index) + " face " + std::to_string(f) + " corner " +
+                    std::to_string(k) + " has vertex index " + std::to_string(face.mIndices[k]) + ", but the mesh has " +
+                    std::to_string(mesh.mNumVertices) + " vertices");
+    }
+    // Fan from the first vertex: (0,1,2), (0,2,3), ...
+    for (unsigned k = 1; k + 1 < face.mNumIndices; ++k) {
+      indices.push_back(static_cast<std::uint32_t>(base + face.mIndices[0]));
+      indices.push_back(static_cast<std::uint32_t>(base + face.mIndices[k]));
+      indices.push_back(static_cast<std::uint32_t>(base + face.mIndices[k + 1]));
+    }
+  }
+}
+
+}  // namespace
+
+Mesh import_mesh(const std::string& path) {
+  std::error_code ec;
+  const auto status = std::filesystem::status(path, ec);
+  if (ec || !std::filesystem::exists(status)) throw Error(path + ": no such file");
+  if (!std::filesystem::is_regular_file(status)) throw Error(path + ": not a regular file");
+  if (std::filesystem::file_size(path, ec) == 0 || ec) throw Error(path + ": empty file");
+  if (is_tree_file(path)) throw Error(path + ": is a meshquery tree file, not a mesh (load it with load_scene)");
+
+  Assimp::Importer importer;
+  const aiScene* scene = importer.ReadFile(path, 0u);
+  if (scene == nullptr) {
+    std::string why = importer.GetErrorString();
+    if (why.empty()) why = "unknown reason";
+    throw Error(path + ": cannot import mesh: " + why);
+  }
+  std::vector<aiMatrix4x4> transform(scene->mNumMeshes);
+  std::vector<bool> seen(scene->mNumMeshes, false);
+  find_mesh_transforms(scene->mRootNode, aiMatrix4x4(), transform, seen, 0);
+
+  std::vector<Vec3> positions;
+  std::vector<std::uint32_t> indices;
+  for (unsigned m = 0; m < scene->mNumMeshes; ++m) {
+    if (scene->mMeshes[m] == nullptr) continue;
+    append_mesh(path, m, *scene->mMeshes[m], transform[m], positions, indices);
+  }
+  if (indices.empty()) throw Error(path + ": the file contains no triangles");
+  try {
+    return Mesh::from_indexed(positions, indices);
+  } catch (const Error& e) {
+    throw Error(path + ": " + e.what());
+  }
+}
+
+}  // namespace mq

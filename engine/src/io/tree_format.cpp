@@ -1,0 +1,46 @@
+#include "io/tree_format.hpp"
+
+#include "meshquery/mesh.hpp"
+
+#include <vector>
+
+// xxHash used header-only. GCC 12 reports false -Warray-bounds / -Wuninitialized positives inside its inlined
+// AVX-512 code paths (instantiated in this file only), so those are silenced for this translation unit.
+#pragma GCC diagnostic ignored "-Warray-bounds"
+#pragma GCC diagnostic ignored "-Wuninitialized"
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+#define XXH_INLINE_ALL
+#include <xxhash.h>
+
+namespace mq::detail::tree_file {
+
+const char* section_name(std::uint32_t kind) {
+  switch (static_cast<SectionKind>(kind)) {
+    case SectionKind::positions: return "positions";
+    case SectionKind::indices: return "indices";
+    case SectionKind::bvh_nodes: return "bvh_nodes";
+    case SectionKind::bvh_blocks: return "bvh_blocks";
+  }
+  return "unknown";
+}
+
+std::uint64_t checksum(const void* data, std::size_t size) { return XXH3_64bits(data, size); }
+
+std::uint64_t hash_triangles(const Mesh& mesh) {
+  XXH3_state_t state;
+  XXH3_64bits_reset(&state);
+  constexpr std::size_t chunk = 4096;  // triangles per update
+  std::vector<Vec3> corners;
+  corners.reserve(3 * chunk);
+  for (std::size_t t = 0; t < mesh.triangle_count(); ++t) {
+    const Triangle tri = mesh.triangle(t);
+    corners.insert(corners.end(), {tri.v0, tri.v1, tri.v2});
+    if (corners.size() == 3 * chunk || t + 1 == mesh.triangle_count()) {
+      XXH3_64bits_update(&state, corners.data(), corners.size() * sizeof(Vec3));
+      corners.clear();
+    }
+  }
+  return XXH3_64bits_digest(&state);
+}
+
+}  // namespace mq::detail::tree_file

@@ -1,0 +1,217 @@
+// load_scene: validates a tree file completely (header, section table, checksums, mesh, structure) and only then
+// builds the Scene on the mapped or buffered bytes. Any failure throws before an object exists.
+#include <sys/stat.h>
+
+#include <cstdio>
+#include <cstring>
+#include <fstream>
+#include <optional>
+
+#include "bvh/bvh_scene.hpp"
+#include "io/bvh_validation.hpp"
+#include "io/file_bytes.hpp"
+#include "io/tree_format.hpp"
+#include "meshquery/io.hpp"
+
+namespace mq {
+namespace {
+
+namespace tf = detail::tree_file;
+using tf::FileHeader;
+using tf::SectionEntry;
+using tf::SectionKind;
+
+struct Reader {
+  const std::string& name;
+  [[noreturn]] void fail(const std::string& what) const { throw Error(name + ": " + what); }
+};
+
+std::string n2s(std::uint64_t v) { return std::to_string(v); }
+
+// Checks everything the header alone can tell; `file_size` is the real size of the file.
+FileHeader check_header(std::span<const std::byte> bytes, std::uint64_t file_size, const Reader& r) {
+  if (bytes.size() < sizeof(tf::magic) || std::memcmp(bytes.data(), tf::magic, sizeof(tf::magic)) != 0)
+    r.fail("not a meshquery tree file (no MQTREE magic at offset 0" +
+           std::string(bytes.size() < sizeof(tf::magic) ? ": file shorter than the magic)" : ")"));
+  if (bytes.size() < sizeof(FileHeader))
+    r.fail("truncated: " + n2s(bytes.size()) + " bytes, shorter than the " + n2s(sizeof(FileHeader)) +
+           "-byte header");
+  FileHeader h;
+  std::memcpy(&h, bytes.data(), sizeof(h));
+  if (h.endian != tf::endian_tag)
+    r.fail(h.endian == 0x04030201u ? "written with the other byte order (endian tag at offset 12)"
+                                   : "bad endian tag at offset 12");
+  if (h.version != tree_format_version)
+    r.fail("format version " + n2s(h.version) + " (at offset 8) is " +
+           (h.version < tree_format_version ? "older" : "newer") + " than the version " +
+           n2s(tree_format_version) + " this build reads: rebuild the tree with `meshquery build`");
+  const std::uint64_t stored = h.header_checksum;
+  h.header_checksum = 0;
+  if (tf::checksum(&h, sizeof(h)) != stored) r.fail("header checksum mismatch (header bytes 0..383 damaged)");
+  h.header_checksum = stored;
+  if (h.header_bytes != sizeof(FileHeader)) r.fail("header size " + n2s(h.header_bytes) + " at offset 16, expected 384");
+  if (h.file_bytes != file_size)
+    r.fail(file_size < h.file_bytes ? "truncated: " + n2s(file_size) + " bytes, the header says " + n2s(h.file_bytes)
+                                    : "trailing bytes: " + n2s(file_size) + " bytes, the header says " +
+                                          n2s(h.file_bytes));
+  if (h.section_count > tf::max_sections) r.fail("section count " + n2s(h.section_count) + " > 8");
+  if (h.structure > static_cast<std::uint8_t>(Structure::kdtree)) r.fail("unknown structure " + n2s(h.structure));
+  return h;
+}
+
+BuildOptions options_of(const FileHeader& h) {
+  BuildOptions o;
+  o.structure = static_cast<Structure>(h.structure);
+  o.width = h.node_width == 0 ? o.width : h.node_width;
+  o.max_leaf_size = static_cast<int>(h.max_leaf_size);
+  o.bins = static_cast<int>(h.bins);
+  o.traversal_cost = h.traversal_cost;
+  o.intersection_cost = h.intersection_cost;
+  return o;
+}
+
+// The section of `kind` (bounds already checked by check_table) as a span of T, size- and checksum-checked;
+// nullopt when absent.
+template <class T>
+std::optional<std::span<const T>> find_section(std::span<const std::byte> bytes, const FileHeader& h, SectionKind kind,
+                                               const Reader& r) {
+  std::optional<std::span<const T>> found;
+  for (std::uint32_t i = 0; i < h.section_count; ++i) {
+    const SectionEntry& e = h.sections[i];
+    if (e.kind != static_cast<std::uint32_t>(kind)) continue;
+    const std::string what = std::string("section ") + tf::section_name(e.kind) + " (table entry " + n2s(i) + ")";
+    if (found) r.fail(what + ": appears twice");
+    if (e.element_bytes != sizeof(T))
+      r.fail(what + ": element size " + n2s(e.element_bytes) + ", this build expects " + n2s(sizeof(T)));
+    const std::byte* data = bytes.data() + e.offset;
+    if (tf::checksum(data, e.count * sizeof(T)) != e.checksum)
+      r.fail(what + ": checksum mismatch (bytes " + n2s(e.offset) + ".." + n2s(e.offset + e.count * sizeof(T)) +
+             " damaged)");
+    found = std::span<const T>(reinterpret_cast<const T*>(data), e.count);
+  }
+  return found;
+}
+
+template <class T>
+std::span<const T> require_section(std::span<const std::byte> bytes, const FileHeader& h, SectionKind kind,
+                                   const Reader& r) {
+  auto s = find_section<T>(bytes, h, kind, r);
+  if (!s) r.fail(std::string("missing section ") + tf::section_name(static_cast<std::uint32_t>(kind)));
+  return *s;
+}
+
+// Every table entry: a known kind, aligned, inside the file (overflow-safe), and no two entries overlapping.
+void check_table(std::span<const std::byte> bytes, const FileHeader& h, const Reader& r) {
+  for (std::uint32_t i = 0; i < h.section_count; ++i) {
+    const SectionEntry& e = h.sections[i];
+    const std::string what = std::string("section ") + tf::section_name(e.kind) + " (table entry " + n2s(i) + ")";
+    if (std::strcmp(tf::section_name(e.kind), "unknown") == 0) r.fail(what + ": unknown kind " + n2s(e.kind));
+    if (e.element_bytes == 0) r.fail(what + ": element size 0");
+    if (e.offset % tf::alignment != 0 || e.offset < sizeof(FileHeader) || e.offset > bytes.size())
+      r.fail(what + ": bad offset " + n2s(e.offset));
+    if (e.count > (bytes.size() - e.offset) / e.element_bytes)
+      r.fail(what + ": " + n2s(e.count) + " elements of " + n2s(e.element_bytes) + " bytes at offset " +
+             n2s(e.offset) + " run past the end of the " + n2s(bytes.size()) + "-byte file");
+  }
+  for (std::uint32_t i = 0; i < h.section_count; ++i)
+    for (std::uint32_t j = i + 1; j < h.section_count; ++j) {
+      const SectionEntry& a = h.sections[i];
+      const SectionEntry& b = h.sections[j];
+      const std::uint64_t a_end = a.offset + a.count * a.element_bytes, b_end = b.offset + b.count * b.element_bytes;
+      if (a.offset < b_end && b.offset < a_end) r.fail("sections " + n2s(i) + " and " + n2s(j) + " overlap");
+    }
+}
+
+template <int W>
+Scene make_bvh(std::span<const std::byte> bytes, const FileHeader& h, Mesh mesh, std::shared_ptr<const void> owner,
+               const Reader& r) {
+  if (h.block_width != W) r.fail("block width " + n2s(h.block_width) + " != node width " + n2s(W));
+  const auto nodes = require_section<detail::WideNode<W>>(bytes, h, SectionKind::bvh_nodes, r);
+  const auto blocks = require_section<detail::TriangleBlock<W>>(bytes, h, SectionKind::bvh_blocks, r);
+  detail::validate_bvh<W>(mesh, nodes, blocks, r.name);
+  detail::BvhArrays<W> arrays{nodes, blocks, std::move(owner), options_of(h), h.build_seconds};
+  return Scene(std::make_shared<const detail::BvhScene<W>>(std::move(mesh), std::move(arrays)));
+}
+
+Scene parse(const detail::FileBytes& file, const std::string& name) {
+  const Reader r{name};
+  const std::span<const std::byte> bytes = file.bytes;
+  const FileHeader h = check_header(bytes, bytes.size(), r);
+  check_table(bytes, h, r);
+
+  const auto positions = require_section<Vec3>(bytes, h, SectionKind::positions, r);
+  const auto indices = require_section<std::uint32_t>(bytes, h, SectionKind::indices, r);
+  if (positions.size() != h.vertex_count || indices.size() / 3 != h.triangle_count || indices.size() % 3 != 0)
+    r.fail("mesh sections disagree with the header's vertex/triangle counts");
+  Mesh mesh;
+  try {
+    mesh = Mesh::borrow(file.owner, positions, indices);
+  } catch (const Error& e) {
+    r.fail(std::string("section indices: ") + e.what());
+  }
+  if (tf::hash_triangles(mesh) != h.triangle_hash) r.fail("triangle hash mismatch");
+
+  const Structure s = static_cast<Structure>(h.structure);
+  if (s != Structure::bvh) {
+    if (h.section_count != 2) r.fail(std::string(to_string(s)) + " tree file with extra sections");
+    if (s == Structure::kdtree) r.fail("KD-tree files are not supported by this build");
+    BuildOptions o = options_of(h);
+    o.structure = s;
+    return s == Structure::naive ? Scene(detail::make_naive_scene(std::move(mesh), o))
+                                 : Scene(detail::make_bbox_scene(std::move(mesh), o));
+  }
+  if (h.section_count != 4) r.fail("bvh tree file needs exactly 4 sections, has " + n2s(h.section_count));
+  if (h.node_width == 4) return make_bvh<4>(bytes, h, std::move(mesh), file.owner, r);
+  if (h.node_width == 8) return make_bvh<8>(bytes, h, std::move(mesh), file.owner, r);
+  r.fail("unsupported node width " + n2s(h.node_width));
+}
+
+}  // namespace
+
+Scene load_scene(const std::string& path, LoadMode mode) {
+  const detail::FileBytes file = mode == LoadMode::mmap ? detail::map_file(path) : detail::read_file(path);
+  return parse(file, path);
+}
+
+Scene load_scene_from_memory(std::span<const std::byte> bytes, const std::string& name) {
+  return parse(detail::copy_to_aligned(bytes), name);
+}
+
+TreeFileInfo read_tree_info(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw Error(path + ": cannot open");
+  std::byte head[sizeof(FileHeader)];
+  in.read(reinterpret_cast<char*>(head), sizeof(head));
+  const auto got = static_cast<std::size_t>(in.gcount());
+  struct stat st {};
+  if (::stat(path.c_str(), &st) != 0) throw Error(path + ": cannot stat");
+  const FileHeader h = check_header(std::span<const std::byte>(head, got), static_cast<std::uint64_t>(st.st_size),
+                                    Reader{path});
+  TreeFileInfo info;
+  info.version = h.version;
+  info.structure = static_cast<Structure>(h.structure);
+  info.width = h.node_width == 0 ? 1 : h.node_width;
+  info.triangles = h.triangle_count;
+  info.vertices = h.vertex_count;
+  for (std::uint32_t i = 0; i < h.section_count; ++i) {
+    if (h.sections[i].kind == static_cast<std::uint32_t>(SectionKind::bvh_nodes)) info.nodes = h.sections[i].count;
+    if (h.sections[i].kind == static_cast<std::uint32_t>(SectionKind::bvh_blocks)) info.blocks = h.sections[i].count;
+  }
+  info.file_bytes = h.file_bytes;
+  info.triangle_hash = h.triangle_hash;
+  info.options = options_of(h);
+  info.options.threads = 0;
+  info.build_seconds = h.build_seconds;
+  return info;
+}
+
+bool is_tree_file(const std::string& path) {
+  std::FILE* f = std::fopen(path.c_str(), "rb");
+  if (f == nullptr) return false;
+  unsigned char head[sizeof(tf::magic)];
+  const std::size_t got = std::fread(head, 1, sizeof(head), f);
+  std::fclose(f);
+  return got == sizeof(head) && std::memcmp(head, tf::magic, sizeof(head)) == 0;
+}
+
+}  // namespace mq
