@@ -30,6 +30,7 @@ add_library(import STATIC ${MQ_IMPORT_SOURCES})
 add_library(meshquery::import ALIAS import)
 set_target_properties(import PROPERTIES OUTPUT_NAME meshquery_import POSITION_INDEPENDENT_CODE ON)
 target_compile_options(import PRIVATE ${MQ_ARCH_FLAGS} ${MQ_WARNING_FLAGS})
+target_include_directories(import PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_link_libraries(import PUBLIC engine PRIVATE assimp::assimp)
 
 # Installation and the CMake package: find_package(meshquery CONFIG) -> meshquery::engine

@@ -14,9 +14,8 @@ target_include_directories(meshquery_cli SYSTEM PRIVATE ${MQ_STB_INCLUDE_DIR})
 target_compile_options(meshquery_cli PRIVATE ${MQ_ARCH_FLAGS} ${MQ_WARNING_FLAGS})
 target_link_libraries(meshquery_cli PRIVATE meshquery::import CLI11::CLI11)
 
-# End-to-end tests of every command against the built binary (tests/test_cli.cmake).
+# End-to-end tests of every command against the built binary (tests/test_cli.sh).
 if(MQ_BUILD_TESTS)
-  add_test(NAME cli
-    COMMAND ${CMAKE_COMMAND} -DMQ_CLI=$<TARGET_FILE:meshquery_cli> -DMQ_WORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/cli_check
-      -DMQ_SOURCE_DIR=${PROJECT_SOURCE_DIR} -P ${PROJECT_SOURCE_DIR}/tests/test_cli.cmake)
+  add_test(NAME cli COMMAND bash ${PROJECT_SOURCE_DIR}/tests/test_cli.sh $<TARGET_FILE:meshquery_cli>
+    ${CMAKE_CURRENT_BINARY_DIR}/cli_check)
 endif()

@@ -2,10 +2,13 @@
 // builds the Scene on the mapped or buffered bytes. Any failure throws before an object exists.
 #include <sys/stat.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <cstring>
 #include <fstream>
 #include <optional>
+#include <utility>
+#include <vector>
 
 #include "bvh/bvh_scene.hpp"
 #include "io/bvh_validation.hpp"
@@ -100,13 +103,31 @@ std::span<const T> require_section(std::span<const std::byte> bytes, const FileH
   return *s;
 }
 
-// Every table entry: a known kind, aligned, inside the file (overflow-safe), and no two entries overlapping.
+// The element size this build uses for a section kind (0 for an unknown kind or width).
+std::uint32_t expected_element_bytes(std::uint32_t kind, std::uint8_t width) {
+  switch (static_cast<SectionKind>(kind)) {
+    case SectionKind::positions: return sizeof(Vec3);
+    case SectionKind::indices: return sizeof(std::uint32_t);
+    case SectionKind::bvh_nodes:
+      return width == 4 ? sizeof(detail::WideNode<4>) : width == 8 ? sizeof(detail::WideNode<8>) : 0;
+    case SectionKind::bvh_blocks:
+      return width == 4 ? sizeof(detail::TriangleBlock<4>) : width == 8 ? sizeof(detail::TriangleBlock<8>) : 0;
+  }
+  return 0;
+}
+
+// Every table entry: a known kind with this build's element size, aligned, inside the file (overflow-safe), and
+// no two entries overlapping.
 void check_table(std::span<const std::byte> bytes, const FileHeader& h, const Reader& r) {
+  if (h.structure == static_cast<std::uint8_t>(Structure::bvh) && h.node_width != 4 && h.node_width != 8)
+    r.fail("unsupported node width " + n2s(h.node_width) + " (at offset 25)");
   for (std::uint32_t i = 0; i < h.section_count; ++i) {
     const SectionEntry& e = h.sections[i];
     const std::string what = std::string("section ") + tf::section_name(e.kind) + " (table entry " + n2s(i) + ")";
     if (std::strcmp(tf::section_name(e.kind), "unknown") == 0) r.fail(what + ": unknown kind " + n2s(e.kind));
-    if (e.element_bytes == 0) r.fail(what + ": element size 0");
+    if (e.element_bytes != expected_element_bytes(e.kind, h.node_width))
+      r.fail(what + ": element size " + n2s(e.element_bytes) + ", this build expects " +
+             n2s(expected_element_bytes(e.kind, h.node_width)));
     if (e.offset % tf::alignment != 0 || e.offset < sizeof(FileHeader) || e.offset > bytes.size())
       r.fail(what + ": bad offset " + n2s(e.offset));
     if (e.count > (bytes.size() - e.offset) / e.element_bytes)
@@ -120,6 +141,25 @@ void check_table(std::span<const std::byte> bytes, const FileHeader& h, const Re
       const std::uint64_t a_end = a.offset + a.count * a.element_bytes, b_end = b.offset + b.count * b.element_bytes;
       if (a.offset < b_end && b.offset < a_end) r.fail("sections " + n2s(i) + " and " + n2s(j) + " overlap");
     }
+}
+
+// Bytes outside the header and the sections (alignment padding) must be zero, so no byte of the file goes
+// unchecked: a flipped bit anywhere is an error.
+void check_padding(std::span<const std::byte> bytes, const FileHeader& h, const Reader& r) {
+  std::vector<std::pair<std::uint64_t, std::uint64_t>> used{{0, sizeof(FileHeader)}};
+  for (std::uint32_t i = 0; i < h.section_count; ++i)
+    used.emplace_back(h.sections[i].offset, h.sections[i].offset + h.sections[i].count * h.sections[i].element_bytes);
+  std::sort(used.begin(), used.end());
+  std::uint64_t pos = 0;
+  auto check_gap = [&](std::uint64_t from, std::uint64_t to) {
+    for (std::uint64_t b = from; b < to; ++b)
+      if (bytes[b] != std::byte{0}) r.fail("non-zero padding byte at offset " + n2s(b));
+  };
+  for (const auto& [begin, end] : used) {
+    if (begin > pos) check_gap(pos, begin);
+    pos = std::max(pos, end);
+  }
+  check_gap(pos, bytes.size());
 }
 
 template <int W>
@@ -138,6 +178,7 @@ Scene parse(const detail::FileBytes& file, const std::string& name) {
   const std::span<const std::byte> bytes = file.bytes;
   const FileHeader h = check_header(bytes, bytes.size(), r);
   check_table(bytes, h, r);
+  check_padding(bytes, h, r);
 
   const auto positions = require_section<Vec3>(bytes, h, SectionKind::positions, r);
   const auto indices = require_section<std::uint32_t>(bytes, h, SectionKind::indices, r);

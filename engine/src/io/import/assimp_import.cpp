@@ -1,5 +1,5 @@
 // Mesh import through Assimp (libassimp-dev). Lives in the separate target meshquery::import so the engine's link
-// interface stays free of Assimp.
+// interface stays free of Assimp. OFF files go to our own reader (off_reader.hpp explains why).
 //
 // Order guarantee: primitive ids are the triangles in file order. We therefore ask Assimp for no post-processing
 // at all: aiProcess_Triangulate ear-clips polygons and re-picks the fan start of concave quads, JoinVertices /
@@ -8,11 +8,16 @@
 #include <assimp/Importer.hpp>
 #include <assimp/scene.h>
 
+#include <algorithm>
+#include <cctype>
 #include <filesystem>
+#include <fstream>
+#include <iterator>
 #include <string>
 #include <system_error>
 #include <vector>
 
+#include "io/import/off_reader.hpp"
 #include "meshquery/io.hpp"
 
 namespace mq {
@@ -72,6 +77,15 @@ Mesh import_mesh(const std::string& path) {
   if (!std::filesystem::is_regular_file(status)) throw Error(path + ": not a regular file");
   if (std::filesystem::file_size(path, ec) == 0 || ec) throw Error(path + ": empty file");
   if (is_tree_file(path)) throw Error(path + ": is a meshquery tree file, not a mesh (load it with load_scene)");
+
+  std::string ext = std::filesystem::path(path).extension().string();
+  std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+  if (ext == ".off") {
+    std::ifstream in(path, std::ios::binary);
+    const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    if (!in && !in.eof()) throw Error(path + ": read failed");
+    return detail::parse_off(text, path);
+  }
 
   Assimp::Importer importer;
   const aiScene* scene = importer.ReadFile(path, 0u);

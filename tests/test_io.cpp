@@ -1,0 +1,319 @@
+// Tree files: round trip, and every kind of damage (truncation at every byte, bit flips, versions, garbage,
+// structurally invalid trees with valid checksums) is an mq::Error before any query can run.
+#include <doctest/doctest.h>
+
+#include <unistd.h>
+
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <vector>
+
+#include "bvh/bvh_scene.hpp"
+#include "io/tree_format.hpp"
+#include "meshquery/meshquery.hpp"
+#include "support/scenes.hpp"
+
+namespace {
+
+namespace fs = std::filesystem;
+namespace tf = mq::detail::tree_file;
+using Bytes = std::vector<std::byte>;
+
+fs::path scratch(const std::string& name) {
+  const fs::path dir = fs::temp_directory_path() / ("mq_io_" + std::to_string(::getpid()));
+  fs::create_directories(dir);
+  return dir / name;
+}
+
+// A valid W-wide BVH built by hand (independent of the engine's builder): leaves of up to two blocks of W
+// consecutive prims, grouped W at a time, with exact bounds. Nodes in pre-order, so nodes[0] is the root.
+template <int W>
+struct HandBvh {
+  std::vector<mq::detail::WideNode<W>> nodes;
+  std::vector<mq::detail::TriangleBlock<W>> blocks;
+  std::vector<std::pair<std::uint32_t, std::uint32_t>> leaves;  // first block, count
+  std::vector<mq::Aabb> leaf_box;
+
+  static mq::Aabb tri_box(const mq::Triangle& t) {
+    mq::Aabb b;
+    b.grow(t.v0), b.grow(t.v1), b.grow(t.v2);
+    return b;
+  }
+
+  explicit HandBvh(const mq::Mesh& mesh) {
+    for (std::size_t p = 0; p < mesh.triangle_count(); p += W) {
+      mq::detail::TriangleBlock<W> b{};
+      for (int k = 0; k < W; ++k) {
+        const std::size_t q = p + k < mesh.triangle_count() ? p + k : p;
+        const mq::Triangle t = mesh.triangle(q);
+        b.v0_x[k] = t.v0.x, b.v0_y[k] = t.v0.y, b.v0_z[k] = t.v0.z;
+        b.v1_x[k] = t.v1.x, b.v1_y[k] = t.v1.y, b.v1_z[k] = t.v1.z;
+        b.v2_x[k] = t.v2.x, b.v2_y[k] = t.v2.y, b.v2_z[k] = t.v2.z;
+        b.prim[k] = p + k < mesh.triangle_count() ? static_cast<std::uint32_t>(p + k) : mq::invalid_prim;
+      }
+      blocks.push_back(b);
+    }
+    for (std::uint32_t b = 0; b < blocks.size(); b += 2) {
+      const std::uint32_t n = std::min<std::uint32_t>(2, static_cast<std::uint32_t>(blocks.size()) - b);
+      mq::Aabb box;
+      for (std::uint32_t k = b * W; k < (b + n) * W && k < mesh.triangle_count(); ++k) box.grow(tri_box(mesh.triangle(k)));
+      leaves.emplace_back(b, n);
+      leaf_box.push_back(box);
+    }
+    if (!leaves.empty()) build(0, leaves.size());
+  }
+
+  // Node over leaves [begin, end); returns its bounds.
+  mq::Aabb build(std::size_t begin, std::size_t end) {
+    const std::size_t self = nodes.size();
+    nodes.emplace_back();
+    auto& init = nodes[self];
+    for (int j = 0; j < W; ++j) {
+      init.lo_x[j] = init.lo_y[j] = init.lo_z[j] = mq::inf;
+      init.hi_x[j] = init.hi_y[j] = init.hi_z[j] = -mq::inf;
+      init.child[j] = mq::detail::ChildRef::empty;
+    }
+    const std::size_t n = end - begin;
+    const std::size_t per_lane = n <= W ? 1 : (n + W - 1) / W;
+    mq::Aabb total;
+    int lane = 0;
+    for (std::size_t s = begin; s < end; s += per_lane, ++lane) {
+      const std::size_t e = std::min(end, s + per_lane);
+      mq::Aabb box;
+      std::uint32_t ref;
+      if (e - s == 1) {
+        box = leaf_box[s];
+        ref = mq::detail::ChildRef::make_leaf(leaves[s].first, leaves[s].second);
+      } else {
+        ref = mq::detail::ChildRef::make_inner(static_cast<std::uint32_t>(nodes.size()));
+        box = build(s, e);
+      }
+      auto& node = nodes[self];
+      node.lo_x[lane] = box.lo.x, node.lo_y[lane] = box.lo.y, node.lo_z[lane] = box.lo.z;
+      node.hi_x[lane] = box.hi.x, node.hi_y[lane] = box.hi.y, node.hi_z[lane] = box.hi.z;
+      node.child[lane] = ref;
+      total.grow(box);
+    }
+    return total;
+  }
+};
+
+template <int W>
+mq::Scene hand_scene(const mq::Mesh& mesh) {
+  auto hb = std::make_shared<HandBvh<W>>(mesh);
+  mq::detail::BvhArrays<W> arrays{hb->nodes, hb->blocks, hb, mq::BuildOptions{}, 0.25};
+  arrays.options.width = W;
+  return mq::Scene(std::make_shared<const mq::detail::BvhScene<W>>(mesh, std::move(arrays)));
+}
+
+tf::FileHeader header_of(const Bytes& b) {
+  tf::FileHeader h;
+  std::memcpy(&h, b.data(), sizeof(h));
+  return h;
+}
+
+// Recomputes every checksum after a deliberate edit, so the loader's structural checks are what must catch it.
+void reseal(Bytes& b) {
+  tf::FileHeader h = header_of(b);
+  for (std::uint32_t i = 0; i < h.section_count && i < tf::max_sections; ++i) {
+    const tf::SectionEntry& e = h.sections[i];
+    if (e.offset <= b.size() && e.count <= (b.size() - e.offset) / std::max(1u, e.element_bytes))
+      h.sections[i].checksum = tf::checksum(b.data() + e.offset, e.count * e.element_bytes);
+  }
+  h.header_checksum = 0;
+  h.header_checksum = tf::checksum(&h, sizeof(h));
+  std::memcpy(b.data(), &h, sizeof(h));
+}
+
+template <class T>
+T* section(Bytes& b, tf::SectionKind kind) {
+  const tf::FileHeader h = header_of(b);
+  for (std::uint32_t i = 0; i < h.section_count; ++i)
+    if (h.sections[i].kind == static_cast<std::uint32_t>(kind)) return reinterpret_cast<T*>(b.data() + h.sections[i].offset);
+  return nullptr;
+}
+
+std::string load_error(const Bytes& b) {
+  try {
+    (void)mq::load_scene_from_memory(b, "t.tree");
+  } catch (const mq::Error& e) {
+    return e.what();
+  }
+  return "";
+}
+
+template <int W>
+const mq::detail::BvhArrays<W>& arrays_of(const mq::Scene& s) {
+  return dynamic_cast<const mq::detail::BvhScene<W>&>(s.impl()).arrays();
+}
+
+template <class T>
+bool same_bytes(std::span<const T> a, std::span<const T> b) {
+  return a.size() == b.size() && (a.empty() || std::memcmp(a.data(), b.data(), a.size_bytes()) == 0);
+}
+
+}  // namespace
+
+TEST_CASE_TEMPLATE("io: save -> load is bitwise identical (mmap, memory, bytes)", T, std::integral_constant<int, 4>,
+                   std::integral_constant<int, 8>) {
+  constexpr int W = T::value;
+  const mq::Mesh mesh = mq::test::random_soup(7, 300);
+  const mq::Scene original = hand_scene<W>(mesh);
+  const fs::path path = scratch("round_" + std::to_string(W) + ".tree");
+  mq::save_scene(original, path.string());
+  CHECK(mq::is_tree_file(path.string()));
+  for (const mq::Scene& loaded : {mq::load_scene(path.string(), mq::LoadMode::mmap),
+                                  mq::load_scene(path.string(), mq::LoadMode::memory),
+                                  mq::load_scene_from_memory(mq::serialize_scene(original))}) {
+    REQUIRE(loaded.structure() == mq::Structure::bvh);
+    REQUIRE(loaded.width() == W);
+    CHECK(same_bytes(loaded.mesh().positions(), mesh.positions()));
+    CHECK(same_bytes(loaded.mesh().indices(), mesh.indices()));
+    CHECK(same_bytes(arrays_of<W>(loaded).nodes, arrays_of<W>(original).nodes));
+    CHECK(same_bytes(arrays_of<W>(loaded).blocks, arrays_of<W>(original).blocks));
+    CHECK(arrays_of<W>(loaded).build_seconds == 0.25);
+    CHECK(mq::serialize_scene(loaded) == mq::serialize_scene(original));
+  }
+  const mq::TreeFileInfo info = mq::read_tree_info(path.string());
+  CHECK(info.version == mq::tree_format_version);
+  CHECK(info.width == W);
+  CHECK(info.triangles == 300);
+  CHECK(info.nodes == arrays_of<W>(original).nodes.size());
+  CHECK(info.triangle_hash == mq::triangle_hash(mesh));
+  CHECK(info.file_bytes == fs::file_size(path));
+  for (const auto& entry : fs::directory_iterator(path.parent_path()))  // the atomic write left no temporary
+    CHECK(entry.path().string().find(".tmp-") == std::string::npos);
+}
+
+TEST_CASE("io: a tree truncated at every byte offset is rejected") {
+  const Bytes full = mq::serialize_scene(hand_scene<4>(mq::test::random_soup(3, 12)));
+  REQUIRE(full.size() < 8192);
+  for (std::size_t n = 0; n < full.size(); ++n) {
+    const Bytes cut(full.begin(), full.begin() + static_cast<std::ptrdiff_t>(n));
+    CHECK_MESSAGE(!load_error(cut).empty(), "truncated to " << n << " bytes loaded");
+  }
+  Bytes longer = full;
+  longer.push_back(std::byte{0});
+  CHECK(load_error(longer).find("trailing") != std::string::npos);
+  // Through the file paths too (a sample of offsets).
+  for (std::size_t n : {std::size_t{0}, std::size_t{7}, std::size_t{383}, full.size() / 2, full.size() - 1}) {
+    const fs::path p = scratch("cut.tree");
+    std::ofstream(p, std::ios::binary).write(reinterpret_cast<const char*>(full.data()), static_cast<std::streamsize>(n));
+    CHECK_THROWS_AS((void)mq::load_scene(p.string(), mq::LoadMode::mmap), mq::Error);
+    CHECK_THROWS_AS((void)mq::load_scene(p.string(), mq::LoadMode::memory), mq::Error);
+  }
+}
+
+TEST_CASE("io: every single flipped bit is rejected") {
+  const Bytes full = mq::serialize_scene(hand_scene<4>(mq::test::random_soup(5, 10)));
+  for (std::size_t i = 0; i < full.size(); ++i)
+    for (int bit = 0; bit < 8; ++bit) {
+      Bytes b = full;
+      b[i] ^= std::byte(1u << bit);
+      CHECK_MESSAGE(!load_error(b).empty(), "flipping bit " << bit << " of byte " << i << " went unnoticed");
+    }
+}
+
+TEST_CASE("io: older and newer versions, the other byte order and garbage are rejected with a message") {
+  const Bytes full = mq::serialize_scene(hand_scene<8>(mq::test::random_soup(5, 40)));
+  for (std::uint32_t v : {0u, mq::tree_format_version + 1}) {
+    Bytes b = full;
+    tf::FileHeader h = header_of(b);
+    h.version = v;
+    std::memcpy(b.data(), &h, sizeof(h));
+    reseal(b);
+    CHECK(load_error(b).find(v == 0 ? "older" : "newer") != std::string::npos);
+  }
+  Bytes swapped = full;
+  tf::FileHeader h = header_of(swapped);
+  h.endian = 0x04030201u;
+  std::memcpy(swapped.data(), &h, sizeof(h));
+  reseal(swapped);
+  CHECK(load_error(swapped).find("byte order") != std::string::npos);
+
+  CHECK(load_error({}).find("magic") != std::string::npos);
+  const std::string off = "OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n";  // a mesh renamed to .tree
+  Bytes text(off.size());
+  std::memcpy(text.data(), off.data(), off.size());
+  CHECK(load_error(text).find("not a meshquery tree file") != std::string::npos);
+  mq::test::Rng rng(9);
+  for (int trial = 0; trial < 50; ++trial) {
+    Bytes junk(rng.below(2000));
+    for (std::byte& x : junk) x = std::byte(rng.below(256));
+    if (trial % 2 == 0 && junk.size() >= 8) std::memcpy(junk.data(), tf::magic, 8);  // junk behind a valid magic
+    CHECK(!load_error(junk).empty());
+  }
+  const fs::path mesh_path = scratch("renamed.tree");
+  std::ofstream(mesh_path) << off;
+  CHECK_FALSE(mq::is_tree_file(mesh_path.string()));
+  CHECK_THROWS_WITH_AS((void)mq::load_scene(mesh_path.string()), doctest::Contains("renamed.tree"), mq::Error);
+  CHECK_THROWS_AS((void)mq::load_scene(scratch("does_not_exist.tree").string()), mq::Error);
+  CHECK_FALSE(mq::is_tree_file(scratch("does_not_exist.tree").string()));
+}
+
+TEST_CASE("io: structurally invalid trees with valid checksums are rejected") {
+  using Node = mq::detail::WideNode<4>;
+  using Block = mq::detail::TriangleBlock<4>;
+  const Bytes full = mq::serialize_scene(hand_scene<4>(mq::test::random_soup(11, 200)));
+  REQUIRE(load_error(full).empty());
+  REQUIRE(header_of(full).sections[2].count > 2);  // a root with inner children
+  auto damaged = [&](auto edit, const char* expect) {
+    Bytes b = full;
+    edit(b);
+    reseal(b);
+    const std::string e = load_error(b);
+    CHECK_MESSAGE(e.find(expect) != std::string::npos, "expected '" << expect << "', got '" << e << "'");
+  };
+  auto nodes = [](Bytes& b) { return section<Node>(b, tf::SectionKind::bvh_nodes); };
+  auto blocks = [](Bytes& b) { return section<Block>(b, tf::SectionKind::bvh_blocks); };
+  damaged([&](Bytes& b) { nodes(b)[0].child[0] = 9999; }, ">= node count");
+  damaged([&](Bytes& b) { nodes(b)[0].child[1] = nodes(b)[0].child[0]; }, "referenced twice");
+  damaged([&](Bytes& b) { nodes(b)[1].child[0] = 0; }, "referenced twice");  // cycle back to the root
+  damaged([&](Bytes& b) { nodes(b)[1].child[0] = mq::detail::ChildRef::make_leaf(100000, 2); }, "exceed");
+  damaged([&](Bytes& b) { nodes(b)[0].hi_x[0] = nodes(b)[0].lo_x[0]; }, "does not contain");
+  damaged([&](Bytes& b) { nodes(b)[0].lo_y[1] = std::nanf(""); }, "NaN");
+  damaged([&](Bytes& b) { nodes(b)[0].child[3] = mq::detail::ChildRef::empty; }, "inverted");
+  damaged([&](Bytes& b) { blocks(b)[0].prim[0] = 200; }, "prim id");
+  damaged([&](Bytes& b) { blocks(b)[0].prim[1] = blocks(b)[0].prim[0]; }, "stored twice");
+  damaged([&](Bytes& b) { blocks(b)[1].v1_z[2] += 1.0f; }, "differ from the mesh");
+  damaged([&](Bytes& b) { section<std::uint32_t>(b, tf::SectionKind::indices)[5] = 1u << 30; }, "index");
+  damaged([&](Bytes& b) { section<mq::Vec3>(b, tf::SectionKind::positions)[0].x += 1.0f; }, "triangle hash");
+  damaged([&](Bytes& b) {
+    tf::FileHeader h = header_of(b);
+    h.sections[3].count += 1000000;  // a count far larger than the file: rejected before anything is allocated
+    std::memcpy(b.data(), &h, sizeof(h));
+  }, "past the end");
+  damaged([&](Bytes& b) {
+    tf::FileHeader h = header_of(b);
+    h.sections[1].offset = h.sections[0].offset;
+    std::memcpy(b.data(), &h, sizeof(h));
+  }, "overlap");
+  damaged([&](Bytes& b) {
+    tf::FileHeader h = header_of(b);
+    h.sections[2].element_bytes = 64;
+    std::memcpy(b.data(), &h, sizeof(h));
+  }, "element size");
+  damaged([&](Bytes& b) {
+    tf::FileHeader h = header_of(b);
+    h.node_width = 16;
+    std::memcpy(b.data(), &h, sizeof(h));
+  }, "width");
+}
+
+TEST_CASE("io: a failed load leaves the previous scene untouched") {
+  const mq::Mesh mesh = mq::test::random_soup(2, 50);
+  mq::Scene scene = hand_scene<8>(mesh);
+  Bytes bad = mq::serialize_scene(scene);
+  bad[bad.size() / 2] ^= std::byte{1};
+  CHECK_THROWS_AS(scene = mq::load_scene_from_memory(bad), mq::Error);
+  CHECK(scene.mesh().triangle_count() == 50);
+  CHECK(same_bytes(arrays_of<8>(scene).nodes, std::span<const mq::detail::WideNode<8>>(HandBvh<8>(mesh).nodes)));
+}
+
+TEST_CASE("io: save_scene reports unwritable paths and leaves nothing behind") {
+  const mq::Scene scene = hand_scene<4>(mq::test::random_soup(2, 5));
+  CHECK_THROWS_WITH_AS(mq::save_scene(scene, scratch("no_such_dir/x.tree").string()), doctest::Contains("x.tree"),
+                       mq::Error);
+  CHECK_FALSE(fs::exists(scratch("no_such_dir")));
+}
