@@ -73,8 +73,12 @@ mq::Aabb finite_bounds(const mq::Mesh& mesh) {
   return box;
 }
 
-Camera make_camera(const RenderArgs& a, const mq::Aabb& box) {
+Camera make_camera(const RenderArgs& a, const mq::Aabb& box, bool default_scene) {
   Camera cam = Camera::framing(box, {0.55f, 0.42f, 1.0f}, a.fov);
+  if (default_scene) {  // closer than a framing of the whole ground plane
+    cam.eye = {6.5f, 4.2f, 8.5f};
+    cam.target = {0.0f, 0.9f, 0.0f};
+  }
   if (!a.target.empty()) cam.target = vec(a.target);
   if (!a.eye.empty()) cam.eye = vec(a.eye);
   if (!a.up.empty()) cam.up = vec(a.up);
@@ -107,7 +111,7 @@ void run_render(const RenderArgs& a) {
   const mq::Mesh& mesh = s.scene.mesh();
   const mq::Aabb box = finite_bounds(mesh);
   const float radius = 0.5f * mq::length(box.extent());
-  const Camera cam = make_camera(a, box);
+  const Camera cam = make_camera(a, box, a.scene.empty());
 
   // Primary rays.
   const std::vector<mq::Ray> primary = cam.primary_rays(width, height);
@@ -118,7 +122,7 @@ void run_render(const RenderArgs& a) {
 
   // Surface normals (facing the camera) and secondary rays: ao_samples AO rays plus one shadow ray per hit.
   const bool ao = a.shade == "ao";
-  const mq::Vec3 light = normalize({0.4f, 1.0f, 0.3f});
+  const mq::Vec3 light = normalize({-0.5f, 1.0f, 0.45f});
   std::vector<mq::Vec3> normal(primary.size());
   std::vector<mq::Ray> secondary;
   std::vector<std::uint32_t> first_secondary(primary.size(), 0);
@@ -131,9 +135,14 @@ void run_render(const RenderArgs& a) {
     if (!ao) continue;
     first_secondary[i] = static_cast<std::uint32_t>(secondary.size());
     const mq::Vec3 p = primary[i].origin + primary[i].direction * hits[i].t + n * (2e-4f * radius);
+    // Stratified samples (k + r) / N in one dimension, a golden-ratio sequence in the other, both rotated by a
+    // per-pixel random offset (Cranley-Patterson rotation): far less noise than independent samples.
+    const auto pixel = static_cast<std::uint32_t>(i);
+    const float r1 = random01(pixel, 0), r2 = random01(pixel, 1);
     for (int k = 0; k < a.ao_samples; ++k) {
-      const auto pixel = static_cast<std::uint32_t>(i);
-      const mq::Vec3 d = cosine_direction(n, random01(pixel, 2 * k), random01(pixel, 2 * k + 1));
+      const float u1 = (static_cast<float>(k) + r1) / static_cast<float>(a.ao_samples);
+      const float g = static_cast<float>(k) * 0.618034f + r2;
+      const mq::Vec3 d = cosine_direction(n, std::min(u1, 0.999999f), g - std::floor(g));
       secondary.push_back({p, d, 0.0f, a.ao_radius * radius});
     }
     secondary.push_back({p, light, 0.0f, mq::inf});

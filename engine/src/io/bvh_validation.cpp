@@ -79,6 +79,8 @@ void validate_bvh(const Mesh& mesh, std::span<const WideNode<W>> nodes, std::spa
   const Walk walk{name};
   if (nodes.empty()) {
     if (!blocks.empty()) walk.fail("no nodes but " + std::to_string(blocks.size()) + " blocks");
+    for (std::size_t p = 0; p < mesh.triangle_count(); ++p)
+      if (mesh.is_finite_triangle(p)) walk.fail("empty tree, but prim " + std::to_string(p) + " is finite");
     return;
   }
   if (nodes.size() > 0x7FFFFFFFull) walk.fail("more nodes than 31-bit child references can address");
@@ -126,6 +128,10 @@ void validate_bvh(const Mesh& mesh, std::span<const WideNode<W>> nodes, std::spa
     walk.fail(std::to_string(nodes.size() - order.size()) + " nodes are unreachable from the root");
   for (std::size_t b = 0; b < blocks.size(); ++b)
     if (!block_used[b]) walk.fail("block " + std::to_string(b) + " belongs to no leaf");
+  for (std::size_t p = 0; p < mesh.triangle_count(); ++p)
+    if ((prim_seen[p] != 0) != mesh.is_finite_triangle(p))
+      walk.fail(prim_seen[p] ? "prim " + std::to_string(p) + " has non-finite corners but is stored"
+                             : "prim " + std::to_string(p) + " is missing from the leaves");
 
   // Pass 2, bottom-up: every lane box contains the exact bounds of the finite triangles below it.
   std::vector<Aabb> exact(nodes.size());

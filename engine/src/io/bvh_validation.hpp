@@ -10,8 +10,8 @@
 namespace mq::detail {
 
 /// Deepest tree (in nodes, root = 1) a loaded file may hold; deeper trees are rejected so fixed-size traversal
-/// stacks can never overflow.
-inline constexpr int max_loaded_tree_depth = 64;
+/// stacks (sized for the builder's bound: binary depth <= 64 + log2(n) < 100) can never overflow.
+inline constexpr int max_loaded_tree_depth = 100;
 
 /// Throws mq::Error ("<name>: node 12 lane 3: ...") unless the arrays form a tree that every traversal can walk
 /// safely and that answers exactly like a fresh build over `mesh`:
@@ -20,7 +20,8 @@ inline constexpr int max_loaded_tree_depth = 64;
 ///  - empty lanes have the inverted box (lo = +inf, hi = -inf), used lanes a box with lo <= hi (no NaN);
 ///  - every leaf range lies inside the block array and every block belongs to exactly one leaf;
 ///  - every block lane holds invalid_prim (padding) or a prim id < triangle count, each prim at most once, whose
-///    three stored corners are bitwise the mesh's corners;
+///    three stored corners are bitwise the mesh's corners; exactly the triangles with three finite corners are
+///    stored (the builder's rule), so no triangle is lost;
 ///  - every lane box contains the exact bounds of the finite triangles below it.
 /// An empty node array must come with an empty block array.
 template <int W>
