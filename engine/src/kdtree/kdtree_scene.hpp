@@ -14,6 +14,10 @@
 
 namespace mq::detail {
 
+/// Traversal stacks hold this many entries: a tree may be at most this deep (the builder stays <= 60; a tree-file
+/// loader must reject deeper trees).
+inline constexpr int kd_stack_size = 64;
+
 struct KdTreeArrays {
   std::span<const KdNode> nodes;                ///< nodes[0] is the root; empty when no finite triangle exists
   std::span<const std::uint32_t> prim_indices;  ///< leaf triangle ids, leaf after leaf (a triangle may repeat)
@@ -25,9 +29,11 @@ struct KdTreeArrays {
 
 class KdTreeScene final : public SceneImpl {
  public:
-  /// Wraps already-built arrays (from the builder or a tree file). Precondition: the arrays are valid for `mesh`
-  /// (every node index, leaf range and prim id in range; a loader checks this before constructing).
-  KdTreeScene(Mesh mesh, KdTreeArrays arrays) : SceneImpl(std::move(mesh)), arrays_(std::move(arrays)) {}
+  /// Wraps already-built arrays (from the builder or a tree file) after checking them against `mesh`: every child
+  /// index points forward and in range, every leaf range lies in prim_indices, every prim id is a finite triangle
+  /// of the mesh, the depth is at most kd_stack_size - 1 and the bounds are finite. Throws mq::Error naming the
+  /// first problem (so a corrupt tree file can never make a query read out of bounds).
+  KdTreeScene(Mesh mesh, KdTreeArrays arrays);
 
   /// Builds the tree (kd_builder.cpp). Throws mq::Error on invalid options.
   static std::shared_ptr<const KdTreeScene> build(Mesh mesh, const BuildOptions& options);
