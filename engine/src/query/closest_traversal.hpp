@@ -1,0 +1,84 @@
+#pragma once
+// Nearest-first traversal of a W-wide BVH around a point, shared by closest_point and triangles_within.
+//
+// At each inner node one SIMD test gives the squared distance from the point to all W child boxes; children
+// farther than the current bound are culled, the rest are visited nearest first (the farther ones pushed with
+// their distance, so a popped entry that the shrinking bound has overtaken is skipped without a node fetch).
+// Always descending into the nearest child makes the first leaf reached the greedy nearest leaf, which gives a
+// good first radius (fcpw, aggregates/mbvh.inl; Embree's closest_point tutorial does the same with its traverser).
+#include <cfloat>
+#include <cmath>
+#include <cstdint>
+#include <span>
+
+#include "bvh/triangle_block.hpp"
+#include "bvh/wide_node.hpp"
+#include "query/closest_stack.hpp"
+#include "simd/point_box_distance.hpp"
+
+namespace mq::detail {
+
+/// Extra distance added to every bound before culling a box or filtering a SIMD lane, so that float rounding in
+/// the box and SIMD triangle distances (a few ulp of the coordinate magnitude) can never cull a triangle whose
+/// scalar distance would win. Results therefore depend only on the scalar reference, as in the naive scene.
+template <int W>
+float closest_slack(const WideNode<W>& root, Vec3 p) {
+  float m = std::fmax(std::fabs(p.x), std::fmax(std::fabs(p.y), std::fabs(p.z)));
+  for (int i = 0; i < W; ++i) {
+    if (ChildRef::is_empty(root.child[i])) continue;
+    m = std::fmax(m, std::fmax(std::fabs(root.lo_x[i]), std::fabs(root.hi_x[i])));
+    m = std::fmax(m, std::fmax(std::fabs(root.lo_y[i]), std::fabs(root.hi_y[i])));
+    m = std::fmax(m, std::fmax(std::fabs(root.lo_z[i]), std::fabs(root.hi_z[i])));
+  }
+  return 16.0f * FLT_EPSILON * m + FLT_MIN;
+}
+
+/// Visits, nearest first, every leaf block whose box is within sqrt(bound2) of p; `bound2` may shrink while
+/// `leaf(block)` runs (it is re-read after every call). Precondition: nodes is not empty, p is finite.
+template <int W, class Leaf>
+void traverse_nearest(std::span<const WideNode<W>> nodes, std::span<const TriangleBlock<W>> blocks, Vec3 p,
+                      const float& bound2, Leaf&& leaf) {
+  struct Entry {
+    float d2;
+    std::uint32_t ref;
+  };
+  SpillStack<Entry, 32 * W> stack;
+  std::uint32_t ref = ChildRef::make_inner(0);
+  for (;;) {
+    if (ChildRef::is_leaf(ref)) {
+      const std::uint32_t first = ChildRef::first_block(ref), count = ChildRef::block_count(ref);
+      for (std::uint32_t k = 0; k < count; ++k) leaf(blocks[first + k]);
+    } else {
+      // All W child boxes in one test; keep the ones within the bound, sorted near to far.
+      const WideNode<W>& node = nodes[ChildRef::node_index(ref)];
+      float d2[W];
+      point_box_distance2(node, p, d2);
+      Entry hit[W];
+      int n = 0;
+      for (int i = 0; i < W; ++i) {
+        if (ChildRef::is_empty(node.child[i]) || d2[i] > bound2) continue;
+        Entry e{d2[i], node.child[i]};
+        int j = n++;
+        for (; j > 0 && hit[j - 1].d2 > e.d2; --j) hit[j] = hit[j - 1];  // insertion sort, stable
+        hit[j] = e;
+      }
+      if (n > 0) {
+        // Push the far children (farthest first), descend into the nearest without a push.
+        for (int i = n - 1; i > 0; --i) stack.push(hit[i]);
+        ref = hit[0].ref;
+        continue;
+      }
+    }
+    // Pop the next entry the bound has not overtaken.
+    for (;;) {
+      if (stack.empty()) return;
+      Entry e = stack.pop();
+      if (!(e.d2 > bound2)) {
+        ref = e.ref;
+        break;
+      }
+    }
+  }
+}
+
+}  // namespace mq::detail
