@@ -12,6 +12,27 @@
 
 namespace mq::detail {
 
+namespace {
+
+/// The squared SIMD distances of a block's lanes, and the bit set of its real (non-padding) lanes whose distance
+/// is not above bound2 (NaN lanes included: the reference decides them).
+template <int W>
+std::uint32_t candidate_lanes(const TriangleBlock<W>& blk, Vec3 p, float bound2, float (&d2)[W]) {
+  const simd::vfloat<W> d = point_triangle_distance2<W>(blk, p);
+  simd::store<W>(d2, d);
+  const simd::vint<W> prims = simd::load_int<W>(blk.prim);
+  const std::uint32_t padding = simd::movemask<W>(simd::as_fmask<W>(prims == simd::vint<W>(-1)));
+  return ~(simd::movemask<W>(d > simd::vfloat<W>(bound2)) | padding) & ((1u << W) - 1u);
+}
+
+template <int W>
+PointOnTriangle lane_closest(const TriangleBlock<W>& blk, int i, Vec3 p) {
+  return closest_on_triangle(p, Vec3{blk.v0_x[i], blk.v0_y[i], blk.v0_z[i]},
+                             Vec3{blk.v1_x[i], blk.v1_y[i], blk.v1_z[i]}, Vec3{blk.v2_x[i], blk.v2_y[i], blk.v2_z[i]});
+}
+
+}  // namespace
+
 template <int W>
 ClosestPoint BvhScene<W>::closest_point(Vec3 p, float max_dist) const {
   const auto& nodes = arrays_.nodes;
@@ -25,14 +46,11 @@ ClosestPoint BvhScene<W>::closest_point(Vec3 p, float max_dist) const {
   float bound2 = bound * bound;
 
   traverse_nearest<W>(nodes, arrays_.blocks, p, bound2, [&](const TriangleBlock<W>& blk) {
-    float d2[W];
-    point_triangle_distance2(blk, p, d2);
-    for (int i = 0; i < W; ++i) {
-      if (blk.prim[i] == invalid_prim || d2[i] > bound2) continue;  // NaN lanes fall through to the reference
-      const Vec3 a{blk.v0_x[i], blk.v0_y[i], blk.v0_z[i]};
-      const Vec3 b{blk.v1_x[i], blk.v1_y[i], blk.v1_z[i]};
-      const Vec3 c{blk.v2_x[i], blk.v2_y[i], blk.v2_z[i]};
-      const PointOnTriangle q = closest_on_triangle(p, a, b, c);
+    alignas(64) float d2[W];
+    for (std::uint32_t bits = candidate_lanes(blk, p, bound2, d2); bits != 0; bits = simd::clear_first(bits)) {
+      const int i = simd::first_bit(bits);
+      if (d2[i] > bound2) continue;  // overtaken by a lane of this block
+      const PointOnTriangle q = lane_closest(blk, i, p);
       if (q.distance < best.distance || (q.distance == best.distance && blk.prim[i] < best.prim)) {
         best = ClosestPoint{q.point, q.distance, q.u, q.v, blk.prim[i], 0};
         bound = best.distance + slack;
@@ -50,14 +68,10 @@ void BvhScene<W>::triangles_within(Vec3 p, float radius, std::vector<std::uint32
   const float bound = radius + closest_slack(nodes[0], p);
   const float bound2 = bound * bound;
   traverse_nearest<W>(nodes, arrays_.blocks, p, bound2, [&](const TriangleBlock<W>& blk) {
-    float d2[W];
-    point_triangle_distance2(blk, p, d2);
-    for (int i = 0; i < W; ++i) {
-      if (blk.prim[i] == invalid_prim || d2[i] > bound2) continue;
-      const Vec3 a{blk.v0_x[i], blk.v0_y[i], blk.v0_z[i]};
-      const Vec3 b{blk.v1_x[i], blk.v1_y[i], blk.v1_z[i]};
-      const Vec3 c{blk.v2_x[i], blk.v2_y[i], blk.v2_z[i]};
-      if (closest_on_triangle(p, a, b, c).distance <= radius) out.push_back(blk.prim[i]);
+    alignas(64) float d2[W];
+    for (std::uint32_t bits = candidate_lanes(blk, p, bound2, d2); bits != 0; bits = simd::clear_first(bits)) {
+      const int i = simd::first_bit(bits);
+      if (lane_closest(blk, i, p).distance <= radius) out.push_back(blk.prim[i]);
     }
   });
 }

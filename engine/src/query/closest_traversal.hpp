@@ -51,12 +51,14 @@ void traverse_nearest(std::span<const WideNode<W>> nodes, std::span<const Triang
     } else {
       // All W child boxes in one test; keep the ones within the bound, sorted near to far.
       const WideNode<W>& node = nodes[ChildRef::node_index(ref)];
-      float d2[W];
-      point_box_distance2(node, p, d2);
+      const simd::vfloat<W> d2v = point_box_distance2<W>(node, p);
+      std::uint32_t bits = nonempty_children(node) & ~simd::movemask<W>(d2v > simd::vfloat<W>(bound2));
+      alignas(64) float d2[W];
+      simd::store<W>(d2, d2v);
       Entry hit[W];
       int n = 0;
-      for (int i = 0; i < W; ++i) {
-        if (ChildRef::is_empty(node.child[i]) || d2[i] > bound2) continue;
+      for (; bits != 0; bits = simd::clear_first(bits)) {
+        const int i = simd::first_bit(bits);
         Entry e{d2[i], node.child[i]};
         int j = n++;
         for (; j > 0 && hit[j - 1].d2 > e.d2; --j) hit[j] = hit[j - 1];  // insertion sort, stable

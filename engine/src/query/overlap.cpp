@@ -1,14 +1,162 @@
-// PLACEHOLDER (mesh-mesh issue).
-#include "scene_impl.hpp"
+// Mesh-mesh queries: collide (all intersecting triangle pairs), intersects (any pair, early exit) and
+// self_intersections, on two wide BVHs traversed together (query/overlap_traversal.hpp). Scenes of any structure
+// work: a scene that is not a BVH is given a temporary 8-wide BVH over the same mesh.
+#include <algorithm>
+#include <vector>
+
+#include "build/executor.hpp"
+#include "bvh/bvh_scene.hpp"
+#include "query/overlap_connectivity.hpp"
+#include "query/overlap_leaves.hpp"
+#include "query/overlap_traversal.hpp"
 
 namespace mq {
-std::vector<PrimPair> collide(const Scene&, const Scene&, const Transform&, const QueryOptions&) {
-  throw Error("collide: not implemented yet");
+
+namespace {
+
+using detail::BvhScene;
+using detail::ChildRef;
+using detail::SubtreePair;
+using detail::TreePair;
+using detail::TriangleBlock;
+using detail::WideNode;
+
+/// A scene's BVH (the scene's own, or a temporary one built over its mesh).
+struct BvhOf {
+  Scene holder;  // keeps a temporary BVH alive
+  const BvhScene<4>* w4 = nullptr;
+  const BvhScene<8>* w8 = nullptr;
+};
+
+BvhOf bvh_of(const Scene& s, int threads) {
+  BvhOf out{s};
+  out.w4 = dynamic_cast<const BvhScene<4>*>(&s.impl());
+  out.w8 = dynamic_cast<const BvhScene<8>*>(&s.impl());
+  if (out.w4 == nullptr && out.w8 == nullptr) {
+    out.holder = Scene::build(s.mesh(), BuildOptions{.structure = Structure::bvh, .width = 8, .threads = threads});
+    out.w8 = dynamic_cast<const BvhScene<8>*>(&out.holder.impl());
+  }
+  return out;
 }
-bool intersects(const Scene&, const Scene&, const Transform&) { throw Error("intersects: not implemented yet"); }
-std::vector<PrimPair> self_intersections(const Scene&, const QueryOptions&) {
-  throw Error("self_intersections: not implemented yet");
+
+bool is_identity(const Transform& t) {
+  const Transform id;
+  for (int r = 0; r < 4; ++r)
+    for (int c = 0; c < 4; ++c)
+      if (!(t.m[r][c] == id.m[r][c])) return false;
+  return true;
 }
+
+template <int W>
+Aabb root_box(const WideNode<W>& n) {
+  Aabb box;
+  for (int i = 0; i < W; ++i)
+    if (!ChildRef::is_empty(n.child[i])) box.grow(detail::child_box(n, i));
+  return box;
+}
+
+/// B's triangle blocks mapped into A's frame with Transform::apply_point (the same rounding a brute-force
+/// oracle applying the transform to B's vertices gets).
+template <int W>
+std::vector<TriangleBlock<W>> transform_blocks(std::span<const TriangleBlock<W>> blocks, const Transform& t) {
+  std::vector<TriangleBlock<W>> out(blocks.begin(), blocks.end());
+  for (TriangleBlock<W>& b : out) {
+    float* xs[3] = {b.v0_x, b.v1_x, b.v2_x};
+    float* ys[3] = {b.v0_y, b.v1_y, b.v2_y};
+    float* zs[3] = {b.v0_z, b.v1_z, b.v2_z};
+    for (int k = 0; k < 3; ++k)
+      for (int i = 0; i < W; ++i) {
+        const Vec3 p = t.apply_point({xs[k][i], ys[k][i], zs[k][i]});
+        xs[k][i] = p.x, ys[k][i] = p.y, zs[k][i] = p.z;
+      }
+  }
+  return out;
+}
+
+/// Runs the pair traversal of two BVHs; emit(prim_a, prim_b) for every intersecting pair (self mode: each
+/// unordered pair once, in either order); stops when emit returns true. Returns true when stopped early.
+template <bool Self, int WA, int WB, class Emit>
+bool overlap_bvhs(const BvhScene<WA>& a, const BvhScene<WB>& b, const Transform& b_to_a, Emit&& emit) {
+  const auto& aa = a.arrays();
+  const auto& ba = b.arrays();
+  if (aa.nodes.empty() || ba.nodes.empty()) return false;
+  const bool identity = is_identity(b_to_a);
+  std::vector<TriangleBlock<WB>> moved;
+  std::span<const TriangleBlock<WB>> b_blocks = ba.blocks;
+  if (!identity) {
+    moved = transform_blocks<WB>(ba.blocks, b_to_a);
+    b_blocks = moved;
+  }
+  TreePair<WA, WB> trees{aa.nodes, ba.nodes, identity ? nullptr : &b_to_a};
+  Aabb box_b = root_box(ba.nodes[0]);
+  if (!identity) {
+    detail::WideBoxes<WB> m;  // map B's root box with the same conservative rule as its children
+    detail::transform_boxes<WB>(ba.nodes[0].lo_x, ba.nodes[0].lo_y, ba.nodes[0].lo_z, ba.nodes[0].hi_x,
+                                ba.nodes[0].hi_y, ba.nodes[0].hi_z, b_to_a, m);
+    box_b = Aabb{};
+    for (int i = 0; i < WB; ++i)
+      if (!ChildRef::is_empty(ba.nodes[0].child[i]))
+        box_b.grow(Aabb{{m.lo_x[i], m.lo_y[i], m.lo_z[i]}, {m.hi_x[i], m.hi_y[i], m.hi_z[i]}});
+  }
+  const SubtreePair root{ChildRef::make_inner(0), ChildRef::make_inner(0), root_box(aa.nodes[0]), box_b};
+  return detail::traverse_pairs<WA, WB, Self>(trees, root, [&](std::uint32_t ra, std::uint32_t rb) {
+    return detail::intersect_leaves<WA, WB>(aa.blocks, ra, b_blocks, rb, Self && ra == rb, emit);
+  });
+}
+
+/// Calls fn(a_bvh, b_bvh) with the concrete widths.
+template <class Fn>
+decltype(auto) with_widths(const BvhOf& a, const BvhOf& b, Fn&& fn) {
+  if (a.w4 && b.w4) return fn(*a.w4, *b.w4);
+  if (a.w4) return fn(*a.w4, *b.w8);
+  if (b.w4) return fn(*a.w8, *b.w4);
+  return fn(*a.w8, *b.w8);
+}
+
+void sort_unique(std::vector<PrimPair>& pairs) {
+  std::sort(pairs.begin(), pairs.end());
+  pairs.erase(std::unique(pairs.begin(), pairs.end()), pairs.end());
+}
+
+}  // namespace
+
+std::vector<PrimPair> collide(const Scene& a, const Scene& b, const Transform& b_to_a, const QueryOptions& options) {
+  const BvhOf ta = bvh_of(a, options.threads), tb = bvh_of(b, options.threads);
+  std::vector<PrimPair> pairs;
+  with_widths(ta, tb, [&](const auto& x, const auto& y) {
+    return overlap_bvhs<false>(x, y, b_to_a, [&](std::uint32_t pa, std::uint32_t pb) {
+      pairs.push_back({pa, pb});
+      return false;
+    });
+  });
+  sort_unique(pairs);
+  return pairs;
+}
+
+bool intersects(const Scene& a, const Scene& b, const Transform& b_to_a) {
+  const BvhOf ta = bvh_of(a, 0), tb = bvh_of(b, 0);
+  return with_widths(ta, tb, [&](const auto& x, const auto& y) {
+    return overlap_bvhs<false>(x, y, b_to_a, [](std::uint32_t, std::uint32_t) { return true; });
+  });
+}
+
+std::vector<PrimPair> self_intersections(const Scene& scene, const QueryOptions& options) {
+  const BvhOf t = bvh_of(scene, options.threads);
+  const Mesh& mesh = scene.mesh();
+  std::vector<PrimPair> pairs;
+  with_widths(t, t, [&](const auto& x, const auto& y) {
+    return overlap_bvhs<true>(x, y, Transform{}, [&](std::uint32_t pa, std::uint32_t pb) {
+      if (pa == pb) return false;
+      const PrimPair p{std::min(pa, pb), std::max(pa, pb)};
+      if (detail::meets_beyond_shared(mesh, p.a, p.b)) pairs.push_back(p);
+      return false;
+    });
+  });
+  sort_unique(pairs);
+  return pairs;
+}
+
 float Scene::signed_distance(Vec3) const { throw Error("signed_distance: not implemented yet"); }
 bool Scene::contains(Vec3) const { throw Error("contains: not implemented yet"); }
+
 }  // namespace mq

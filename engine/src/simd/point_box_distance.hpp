@@ -2,26 +2,30 @@
 // Squared distance from one point to all W child boxes of a wide node at once: the node test of closest-point
 // traversal (the idea of fcpw's overlapWideBox, include/fcpw/core/wide_query_operations.h). Per axis the gap is
 // max(lo - p, p - hi, 0); the squared distance is the sum of the squared gaps (0 inside the box).
-// Empty lanes (lo = +inf, hi = -inf) give +inf; callers mask them by their child reference.
+#include <cstdint>
+
 #include "bvh/wide_node.hpp"
 #include "meshquery/types.hpp"
+#include "simd/vfloat.hpp"
 
 namespace mq::detail {
 
-namespace lane {
-/// max with the x86 maxps rule (b when either is NaN), so the loop vectorizes.
-inline float max_(float a, float b) { return a > b ? a : b; }
-}  // namespace lane
-
+/// Lane i: squared distance from p to child box i. Empty lanes (lo = +inf, hi = -inf) give +inf.
 template <int W>
-inline void point_box_distance2(const WideNode<W>& node, Vec3 p, float (&d2)[W]) {
-  using lane::max_;
-  for (int i = 0; i < W; ++i) {
-    float gx = max_(max_(node.lo_x[i] - p.x, p.x - node.hi_x[i]), 0.0f);
-    float gy = max_(max_(node.lo_y[i] - p.y, p.y - node.hi_y[i]), 0.0f);
-    float gz = max_(max_(node.lo_z[i] - p.z, p.z - node.hi_z[i]), 0.0f);
-    d2[i] = gx * gx + gy * gy + gz * gz;
-  }
+inline simd::vfloat<W> point_box_distance2(const WideNode<W>& node, Vec3 p) {
+  using V = simd::vfloat<W>;
+  const V px(p.x), py(p.y), pz(p.z), zero(0.0f);
+  const V gx = simd::max<W>(simd::max<W>(simd::load<W>(node.lo_x) - px, px - simd::load<W>(node.hi_x)), zero);
+  const V gy = simd::max<W>(simd::max<W>(simd::load<W>(node.lo_y) - py, py - simd::load<W>(node.hi_y)), zero);
+  const V gz = simd::max<W>(simd::max<W>(simd::load<W>(node.lo_z) - pz, pz - simd::load<W>(node.hi_z)), zero);
+  return gx * gx + gy * gy + gz * gz;
+}
+
+/// Bit i set <=> child i is not an empty lane.
+template <int W>
+inline std::uint32_t nonempty_children(const WideNode<W>& node) {
+  const simd::vint<W> refs = simd::load_int<W>(node.child);
+  return ~simd::movemask<W>(simd::as_fmask<W>(refs == simd::vint<W>(-1))) & ((1u << W) - 1u);
 }
 
 }  // namespace mq::detail

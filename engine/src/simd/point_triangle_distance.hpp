@@ -4,54 +4,61 @@
 // three edge segments, unless the point projects inside a non-degenerate triangle, where it is the distance to the
 // plane. A zero-length edge degenerates to its endpoint and a zero-area triangle (coincident or collinear corners)
 // to its edges, so there is no 0/0 anywhere (the textbook region method of Ericson, Real-Time Collision Detection
-// 5.1.5, divides by zero on exactly these inputs). Finite input gives a finite or +inf result, never NaN, except
-// when squares overflow float (coordinates beyond ~1e19), where lanes may be NaN: callers treat NaN as
-// "maybe closer" and decide with the scalar reference.
-// This is a filter: callers re-evaluate the few lanes that can improve their answer with the scalar reference,
-// so its rounding only needs to stay within the traversal's slack.
+// 5.1.5, divides by zero on exactly these inputs). Finite input gives a finite or +inf result; NaN only when
+// squares overflow float (coordinates beyond ~1e19): callers treat NaN lanes as "maybe closer".
+// This is a filter: callers decide with the scalar reference (geometry.hpp), so its rounding only needs to stay
+// within the traversal's slack.
 #include "bvh/triangle_block.hpp"
 #include "meshquery/types.hpp"
+#include "simd/vfloat.hpp"
 
 namespace mq::detail {
 
-namespace lane {
-inline float min_(float a, float b) { return a < b ? a : b; }
-inline float clamp01(float t) { return t < 0.0f ? 0.0f : (t > 1.0f ? 1.0f : t); }
-
+namespace lanes {
 /// Squared distance from d = p - a to the segment a + t e, t in [0, 1] (a zero-length segment is its endpoint).
-inline float segment_distance2(float dx, float dy, float dz, float ex, float ey, float ez) {
-  float ee = ex * ex + ey * ey + ez * ez;
-  float de = dx * ex + dy * ey + dz * ez;
-  float t = ee > 0.0f ? clamp01(de / ee) : 0.0f;
-  float rx = dx - t * ex, ry = dy - t * ey, rz = dz - t * ez;
+template <int W>
+inline simd::vfloat<W> segment_distance2(const simd::vfloat<W>& dx, const simd::vfloat<W>& dy,
+                                         const simd::vfloat<W>& dz, const simd::vfloat<W>& ex,
+                                         const simd::vfloat<W>& ey, const simd::vfloat<W>& ez) {
+  using V = simd::vfloat<W>;
+  const V zero(0.0f), one(1.0f);
+  const V ee = ex * ex + ey * ey + ez * ez;
+  const V de = dx * ex + dy * ey + dz * ez;
+  const V t = simd::select<W>(ee > zero, simd::min<W>(simd::max<W>(de / ee, zero), one), zero);
+  const V rx = dx - t * ex, ry = dy - t * ey, rz = dz - t * ez;
   return rx * rx + ry * ry + rz * rz;
 }
-}  // namespace lane
+}  // namespace lanes
 
+/// Lane i: squared distance from p to triangle i of the block (padding lanes: their copied lane-0 triangle).
 template <int W>
-inline void point_triangle_distance2(const TriangleBlock<W>& b, Vec3 p, float (&d2)[W]) {
-  using namespace lane;
-  for (int i = 0; i < W; ++i) {
-    float abx = b.v1_x[i] - b.v0_x[i], aby = b.v1_y[i] - b.v0_y[i], abz = b.v1_z[i] - b.v0_z[i];
-    float bcx = b.v2_x[i] - b.v1_x[i], bcy = b.v2_y[i] - b.v1_y[i], bcz = b.v2_z[i] - b.v1_z[i];
-    float cax = b.v0_x[i] - b.v2_x[i], cay = b.v0_y[i] - b.v2_y[i], caz = b.v0_z[i] - b.v2_z[i];
-    float apx = p.x - b.v0_x[i], apy = p.y - b.v0_y[i], apz = p.z - b.v0_z[i];
-    float bpx = p.x - b.v1_x[i], bpy = p.y - b.v1_y[i], bpz = p.z - b.v1_z[i];
-    float cpx = p.x - b.v2_x[i], cpy = p.y - b.v2_y[i], cpz = p.z - b.v2_z[i];
-    // Edges.
-    float e = min_(min_(segment_distance2(apx, apy, apz, abx, aby, abz), segment_distance2(bpx, bpy, bpz, bcx, bcy, bcz)),
-                   segment_distance2(cpx, cpy, cpz, cax, cay, caz));
-    // Plane, when p projects inside: n = ab x (-ca); p is inside when it is left of all three edges about n.
-    float nx = aby * (-caz) - abz * (-cay), ny = abz * (-cax) - abx * (-caz), nz = abx * (-cay) - aby * (-cax);
-    float nn = nx * nx + ny * ny + nz * nz;
-    float s1 = nx * (aby * apz - abz * apy) + ny * (abz * apx - abx * apz) + nz * (abx * apy - aby * apx);
-    float s2 = nx * (bcy * bpz - bcz * bpy) + ny * (bcz * bpx - bcx * bpz) + nz * (bcx * bpy - bcy * bpx);
-    float s3 = nx * (cay * cpz - caz * cpy) + ny * (caz * cpx - cax * cpz) + nz * (cax * cpy - cay * cpx);
-    float pn = apx * nx + apy * ny + apz * nz;
-    bool inside = nn > 0.0f && s1 >= 0.0f && s2 >= 0.0f && s3 >= 0.0f;
-    float plane = (pn * pn) / (inside ? nn : 1.0f);
-    d2[i] = inside ? min_(plane, e) : e;
-  }
+inline simd::vfloat<W> point_triangle_distance2(const TriangleBlock<W>& b, Vec3 p) {
+  using V = simd::vfloat<W>;
+  using simd::load;
+  const V px(p.x), py(p.y), pz(p.z), zero(0.0f), one(1.0f);
+  const V ax = load<W>(b.v0_x), ay = load<W>(b.v0_y), az = load<W>(b.v0_z);
+  const V bx = load<W>(b.v1_x), by = load<W>(b.v1_y), bz = load<W>(b.v1_z);
+  const V cx = load<W>(b.v2_x), cy = load<W>(b.v2_y), cz = load<W>(b.v2_z);
+  const V abx = bx - ax, aby = by - ay, abz = bz - az;
+  const V bcx = cx - bx, bcy = cy - by, bcz = cz - bz;
+  const V cax = ax - cx, cay = ay - cy, caz = az - cz;
+  const V apx = px - ax, apy = py - ay, apz = pz - az;
+  const V bpx = px - bx, bpy = py - by, bpz = pz - bz;
+  const V cpx = px - cx, cpy = py - cy, cpz = pz - cz;
+  // The three edges.
+  const V e = simd::min<W>(simd::min<W>(lanes::segment_distance2<W>(apx, apy, apz, abx, aby, abz),
+                                        lanes::segment_distance2<W>(bpx, bpy, bpz, bcx, bcy, bcz)),
+                           lanes::segment_distance2<W>(cpx, cpy, cpz, cax, cay, caz));
+  // The plane, where p projects inside: n = ab x ac; inside <=> p is left of all three edges about n.
+  const V nx = abz * cay - aby * caz, ny = abx * caz - abz * cax, nz = aby * cax - abx * cay;
+  const V nn = nx * nx + ny * ny + nz * nz;
+  const V s1 = nx * (aby * apz - abz * apy) + ny * (abz * apx - abx * apz) + nz * (abx * apy - aby * apx);
+  const V s2 = nx * (bcy * bpz - bcz * bpy) + ny * (bcz * bpx - bcx * bpz) + nz * (bcx * bpy - bcy * bpx);
+  const V s3 = nx * (cay * cpz - caz * cpy) + ny * (caz * cpx - cax * cpz) + nz * (cax * cpy - cay * cpx);
+  const V pn = apx * nx + apy * ny + apz * nz;
+  const auto inside = (nn > zero) & (s1 >= zero) & (s2 >= zero) & (s3 >= zero);
+  const V plane = (pn * pn) / simd::select<W>(inside, nn, one);
+  return simd::select<W>(inside, simd::min<W>(plane, e), e);
 }
 
 }  // namespace mq::detail
