@@ -1,12 +1,15 @@
 // Closest point and all-triangles-within-radius queries on the W-wide BVH.
 //
 // The SIMD kernels (point to W boxes, point to W triangles) only filter: every triangle that could change the
-// answer is decided by the scalar reference closest_on_triangle with the same rule as the naive scene, so the BVH
-// returns exactly the naive answer (same prim, same point, same distance), ties going to the smaller prim id.
+// answer is decided by the scalar double-precision reference (math/closest_triangle.hpp) with the rule of the
+// naive scene (accel/brute_force.hpp: smallest squared distance in double, ties to the smaller prim id, found when
+// the float distance <= max_dist), so the BVH returns exactly the naive answer: same prim, and bitwise the same
+// point, distance, u and v.
 #include <cmath>
 
 #include "bvh/bvh_scene.hpp"
-#include "query/closest_point_scalar.hpp"
+#include "math/closest_triangle.hpp"
+#include "meshquery/geometry.hpp"
 #include "query/closest_traversal.hpp"
 #include "simd/point_triangle_distance.hpp"
 
@@ -26,9 +29,9 @@ std::uint32_t candidate_lanes(const TriangleBlock<W>& blk, Vec3 p, float bound2,
 }
 
 template <int W>
-PointOnTriangle lane_closest(const TriangleBlock<W>& blk, int i, Vec3 p) {
-  return closest_on_triangle(p, Vec3{blk.v0_x[i], blk.v0_y[i], blk.v0_z[i]},
-                             Vec3{blk.v1_x[i], blk.v1_y[i], blk.v1_z[i]}, Vec3{blk.v2_x[i], blk.v2_y[i], blk.v2_z[i]});
+Triangle lane_triangle(const TriangleBlock<W>& blk, int i) {
+  return {{blk.v0_x[i], blk.v0_y[i], blk.v0_z[i]}, {blk.v1_x[i], blk.v1_y[i], blk.v1_z[i]},
+          {blk.v2_x[i], blk.v2_y[i], blk.v2_z[i]}};
 }
 
 }  // namespace
@@ -40,8 +43,9 @@ ClosestPoint BvhScene<W>::closest_point(Vec3 p, float max_dist) const {
   if (nodes.empty() || !is_finite(p) || !(max_dist >= 0.0f)) return ClosestPoint{};
 
   const float slack = closest_slack(nodes[0], p);
-  ClosestPoint best;
-  best.distance = max_dist;  // inclusive: a triangle at exactly max_dist is found
+  const DVec3 pd(p);
+  TrianglePointD best;  // dist2 = +inf
+  std::uint32_t best_prim = invalid_prim;
   float bound = max_dist + slack;
   float bound2 = bound * bound;
 
@@ -50,15 +54,27 @@ ClosestPoint BvhScene<W>::closest_point(Vec3 p, float max_dist) const {
     for (std::uint32_t bits = candidate_lanes(blk, p, bound2, d2); bits != 0; bits = simd::clear_first(bits)) {
       const int i = simd::first_bit(bits);
       if (d2[i] > bound2) continue;  // overtaken by a lane of this block
-      const PointOnTriangle q = lane_closest(blk, i, p);
-      if (q.distance < best.distance || (q.distance == best.distance && blk.prim[i] < best.prim)) {
-        best = ClosestPoint{q.point, q.distance, q.u, q.v, blk.prim[i], 0};
-        bound = best.distance + slack;
+      const Triangle t = lane_triangle(blk, i);
+      if (!is_finite(t.v0) || !is_finite(t.v1) || !is_finite(t.v2)) continue;
+      const TrianglePointD r = closest_point_on_triangle_d(pd, DVec3(t.v0), DVec3(t.v1), DVec3(t.v2));
+      if (r.dist2 < best.dist2 || (r.dist2 == best.dist2 && blk.prim[i] < best_prim)) {
+        best = r;
+        best_prim = blk.prim[i];
+        bound = std::fmin(max_dist, float(std::sqrt(best.dist2))) + slack;
         bound2 = bound * bound;
       }
     }
   });
-  return best.is_found() ? best : ClosestPoint{};
+  ClosestPoint out;
+  if (best_prim == invalid_prim) return out;
+  const float distance = float(std::sqrt(best.dist2));
+  if (!(distance <= max_dist)) return out;
+  out.point = to_float(best.point);
+  out.distance = distance;
+  out.u = float(best.u);
+  out.v = float(best.v);
+  out.prim = best_prim;
+  return out;
 }
 
 template <int W>
@@ -71,7 +87,8 @@ void BvhScene<W>::triangles_within(Vec3 p, float radius, std::vector<std::uint32
     alignas(64) float d2[W];
     for (std::uint32_t bits = candidate_lanes(blk, p, bound2, d2); bits != 0; bits = simd::clear_first(bits)) {
       const int i = simd::first_bit(bits);
-      if (lane_closest(blk, i, p).distance <= radius) out.push_back(blk.prim[i]);
+      const Triangle t = lane_triangle(blk, i);
+      if (closest_point_on_triangle(p, t.v0, t.v1, t.v2).distance <= radius) out.push_back(blk.prim[i]);
     }
   });
 }
