@@ -64,9 +64,13 @@ class Scene {
                       const QueryOptions& options = {}) const;
   /// Ids of all triangles within distance `radius` of `p` (inclusive), sorted ascending.
   std::vector<std::uint32_t> triangles_within(Vec3 p, float radius) const;
-  /// Signed distance to a closed mesh: negative inside (generalized winding number > 1/2), positive outside.
+  /// Signed distance to a closed mesh: negative inside (see contains), positive outside,
+  /// 0 on the surface; +inf when the scene has no finite triangle or p is not finite. Magnitude: closest_point.
   float signed_distance(Vec3 p) const;
-  /// True when `p` is inside the closed mesh (generalized winding number > 1/2).
+  /// True when `p` is inside the closed mesh: |generalized winding number| > 1/2 (Jacobson et al. 2013, summed
+  /// over all triangles in double: O(triangles) per call; outward or inward orientation both work). Open or non-manifold meshes get the winding-number
+  /// answer (well defined, but "inside" is then a soft notion); points on the surface: either answer. Not finite
+  /// p or an empty mesh: false.
   bool contains(Vec3 p) const;
 
   /// Internal: the implementation (for the engine's own modules).

@@ -8,6 +8,7 @@
 #include "bvh/bvh_scene.hpp"
 #include "query/overlap_connectivity.hpp"
 #include "query/overlap_leaves.hpp"
+#include "query/overlap_triangles.hpp"
 #include "query/overlap_traversal.hpp"
 
 namespace mq {
@@ -75,8 +76,8 @@ std::vector<TriangleBlock<W>> transform_blocks(std::span<const TriangleBlock<W>>
 
 /// Runs the pair traversal of two BVHs; emit(prim_a, prim_b) for every intersecting pair (self mode: each
 /// unordered pair once, in either order); stops when emit returns true. Returns true when stopped early.
-template <bool Self, int WA, int WB, class Emit>
-bool overlap_bvhs(const BvhScene<WA>& a, const BvhScene<WB>& b, const Transform& b_to_a, Emit&& emit) {
+template <bool Self, int WA, int WB, class Test, class Emit>
+bool overlap_bvhs(const BvhScene<WA>& a, const BvhScene<WB>& b, const Transform& b_to_a, Test&& test, Emit&& emit) {
   const auto& aa = a.arrays();
   const auto& ba = b.arrays();
   if (aa.nodes.empty() || ba.nodes.empty()) return false;
@@ -100,7 +101,7 @@ bool overlap_bvhs(const BvhScene<WA>& a, const BvhScene<WB>& b, const Transform&
   }
   const SubtreePair root{ChildRef::make_inner(0), ChildRef::make_inner(0), root_box(aa.nodes[0]), box_b};
   return detail::traverse_pairs<WA, WB, Self>(trees, root, [&](std::uint32_t ra, std::uint32_t rb) {
-    return detail::intersect_leaves<WA, WB>(aa.blocks, ra, b_blocks, rb, Self && ra == rb, emit);
+    return detail::intersect_leaves<WA, WB>(aa.blocks, ra, b_blocks, rb, Self && ra == rb, test, emit);
   });
 }
 
@@ -113,6 +114,9 @@ decltype(auto) with_widths(const BvhOf& a, const BvhOf& b, Fn&& fn) {
   return fn(*a.w8, *b.w8);
 }
 
+/// The exact triangle-triangle test (touching counts).
+bool plain_test(std::uint32_t, std::uint32_t, const Triangle& ta, const Triangle& tb) { return detail::tri_tri(ta, tb); }
+
 void sort_unique(std::vector<PrimPair>& pairs) {
   std::sort(pairs.begin(), pairs.end());
   pairs.erase(std::unique(pairs.begin(), pairs.end()), pairs.end());
@@ -124,7 +128,7 @@ std::vector<PrimPair> collide(const Scene& a, const Scene& b, const Transform& b
   const BvhOf ta = bvh_of(a, options.threads), tb = bvh_of(b, options.threads);
   std::vector<PrimPair> pairs;
   with_widths(ta, tb, [&](const auto& x, const auto& y) {
-    return overlap_bvhs<false>(x, y, b_to_a, [&](std::uint32_t pa, std::uint32_t pb) {
+    return overlap_bvhs<false>(x, y, b_to_a, plain_test, [&](std::uint32_t pa, std::uint32_t pb) {
       pairs.push_back({pa, pb});
       return false;
     });
@@ -136,7 +140,7 @@ std::vector<PrimPair> collide(const Scene& a, const Scene& b, const Transform& b
 bool intersects(const Scene& a, const Scene& b, const Transform& b_to_a) {
   const BvhOf ta = bvh_of(a, 0), tb = bvh_of(b, 0);
   return with_widths(ta, tb, [&](const auto& x, const auto& y) {
-    return overlap_bvhs<false>(x, y, b_to_a, [](std::uint32_t, std::uint32_t) { return true; });
+    return overlap_bvhs<false>(x, y, b_to_a, plain_test, [](std::uint32_t, std::uint32_t) { return true; });
   });
 }
 
@@ -145,18 +149,19 @@ std::vector<PrimPair> self_intersections(const Scene& scene, const QueryOptions&
   const Mesh& mesh = scene.mesh();
   std::vector<PrimPair> pairs;
   with_widths(t, t, [&](const auto& x, const auto& y) {
-    return overlap_bvhs<true>(x, y, Transform{}, [&](std::uint32_t pa, std::uint32_t pb) {
+    const auto self_test = [&](std::uint32_t pa, std::uint32_t pb, const Triangle& ta, const Triangle& tb) {
       if (pa == pb) return false;
-      const PrimPair p{std::min(pa, pb), std::max(pa, pb)};
-      if (detail::meets_beyond_shared(mesh, p.a, p.b)) pairs.push_back(p);
+      // Pairs sharing vertex indices always touch there: decide whether they also meet elsewhere.
+      if (detail::shared_corners(mesh, pa, pb) > 0) return detail::meets_beyond_shared(mesh, pa, pb);
+      return detail::tri_tri(ta, tb);
+    };
+    return overlap_bvhs<true>(x, y, Transform{}, self_test, [&](std::uint32_t pa, std::uint32_t pb) {
+      pairs.push_back(PrimPair{std::min(pa, pb), std::max(pa, pb)});
       return false;
     });
   });
   sort_unique(pairs);
   return pairs;
 }
-
-float Scene::signed_distance(Vec3) const { throw Error("signed_distance: not implemented yet"); }
-bool Scene::contains(Vec3) const { throw Error("contains: not implemented yet"); }
 
 }  // namespace mq

@@ -58,6 +58,11 @@ bool point_in_triangle2(P2 p, P2 a, P2 b, P2 c) {
 
 /// Closed segment pq against the closed, non-degenerate triangle abc with normal n.
 bool segment_meets_triangle(P p, P q, P a, P b, P c, P n) {
+  // Boxes first: most opposite edges are far from the other triangle.
+  if (std::fmax(p.x, q.x) < std::fmin(a.x, std::fmin(b.x, c.x)) || std::fmin(p.x, q.x) > std::fmax(a.x, std::fmax(b.x, c.x)) ||
+      std::fmax(p.y, q.y) < std::fmin(a.y, std::fmin(b.y, c.y)) || std::fmin(p.y, q.y) > std::fmax(a.y, std::fmax(b.y, c.y)) ||
+      std::fmax(p.z, q.z) < std::fmin(a.z, std::fmin(b.z, c.z)) || std::fmin(p.z, q.z) > std::fmax(a.z, std::fmax(b.z, c.z)))
+    return false;
   const int sp = orient(a, b, c, p), sq = orient(a, b, c, q);
   if (sp * sq > 0) return false;  // both strictly on one side
   if (sp == 0 && sq == 0) {       // in the plane: a 2D test
@@ -88,6 +93,26 @@ bool degenerate(P a, P b, P c) {
 }
 
 }  // namespace
+
+int shared_corners(const Mesh& mesh, std::uint32_t a, std::uint32_t b) {
+  const auto idx = mesh.indices();
+  int n = 0;
+  for (int i = 0; i < 3; ++i) {
+    const std::uint32_t v = idx[3 * a + i];
+    if (v == idx[3 * b] || v == idx[3 * b + 1] || v == idx[3 * b + 2]) ++n;
+  }
+  // A triangle listing one index twice would count it twice: count distinct shared indices.
+  if (n > 1 && (idx[3 * a] == idx[3 * a + 1] || idx[3 * a + 1] == idx[3 * a + 2] || idx[3 * a] == idx[3 * a + 2])) {
+    n = 0;
+    for (int i = 0; i < 3; ++i) {
+      const std::uint32_t v = idx[3 * a + i];
+      bool seen = false;
+      for (int k = 0; k < i; ++k) seen = seen || idx[3 * a + k] == v;
+      if (!seen && (v == idx[3 * b] || v == idx[3 * b + 1] || v == idx[3 * b + 2])) ++n;
+    }
+  }
+  return n;
+}
 
 bool meets_beyond_shared(const Mesh& mesh, std::uint32_t a, std::uint32_t b) {
   const auto idx = mesh.indices();

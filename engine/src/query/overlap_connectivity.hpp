@@ -7,7 +7,10 @@
 
 namespace mq::detail {
 
-/// Precondition: triangles a != b of `mesh` intersect (triangles_intersect). Returns false when their only contact
+/// Number of distinct vertex indices triangles a and b of `mesh` have in common (0..3).
+int shared_corners(const Mesh& mesh, std::uint32_t a, std::uint32_t b);
+
+/// Precondition: triangles a != b of `mesh` intersect (always true when they share a vertex index). Returns false when their only contact
 /// may be the vertex or edge they share in the connectivity (same vertex indices), true otherwise:
 ///  - no shared index: true;
 ///  - one shared vertex s: true iff the edge of a opposite s meets triangle b, or the edge of b opposite s meets a

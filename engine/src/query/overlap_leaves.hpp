@@ -7,7 +7,6 @@
 #include "bvh/triangle_block.hpp"
 #include "bvh/wide_node.hpp"
 #include "meshquery/mesh.hpp"
-#include "query/overlap_triangles.hpp"
 #include "simd/box_overlap.hpp"
 
 namespace mq::detail {
@@ -46,12 +45,14 @@ inline Aabb triangle_box(const Triangle& t) {
   return box;
 }
 
-/// Tests leaf `a_ref` of A against leaf `b_ref` of B (B's blocks already in A's frame) and calls
-/// emit(prim_a, prim_b) for every intersecting pair; `same_leaf` (self mode, a leaf against itself) skips
-/// prim_b <= prim_a. Returns true as soon as emit returns true (early exit).
-template <int WA, int WB, class Emit>
+/// Tests leaf `a_ref` of A against leaf `b_ref` of B (B's blocks already in A's frame): for every pair of
+/// triangles whose boxes overlap, calls emit(prim_a, prim_b) when test(prim_a, prim_b, tri_a, tri_b) is true;
+/// `same_leaf` (self mode, a leaf against itself) skips prim_b <= prim_a. Returns true as soon as emit returns
+/// true (early exit).
+template <int WA, int WB, class Test, class Emit>
 bool intersect_leaves(std::span<const TriangleBlock<WA>> a_blocks, std::uint32_t a_ref,
-                      std::span<const TriangleBlock<WB>> b_blocks, std::uint32_t b_ref, bool same_leaf, Emit&& emit) {
+                      std::span<const TriangleBlock<WB>> b_blocks, std::uint32_t b_ref, bool same_leaf, Test&& test,
+                      Emit&& emit) {
   const std::uint32_t a_first = ChildRef::first_block(a_ref), a_count = ChildRef::block_count(a_ref);
   const std::uint32_t b_first = ChildRef::first_block(b_ref), b_count = ChildRef::block_count(b_ref);
   WideBoxes<WB> b_boxes[ChildRef::max_leaf_blocks];
@@ -73,7 +74,7 @@ bool intersect_leaves(std::span<const TriangleBlock<WA>> a_blocks, std::uint32_t
         for (; bits != 0; bits = simd::clear_first(bits)) {
           const int j = simd::first_bit(bits);
           if (same_leaf && !(ab.prim[i] < bb.prim[j])) continue;
-          if (tri_tri(ta, block_triangle(bb, j)) && emit(ab.prim[i], bb.prim[j])) return true;
+          if (test(ab.prim[i], bb.prim[j], ta, block_triangle(bb, j)) && emit(ab.prim[i], bb.prim[j])) return true;
         }
       }
     }

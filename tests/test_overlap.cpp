@@ -1,0 +1,184 @@
+// Mesh-mesh queries (collide, intersects, self_intersections) checked pair by pair against all-pairs brute force
+// with the same exact triangle-triangle test; BVH widths 4 and 8 on either side, transforms, non-BVH scenes.
+#include <doctest/doctest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <map>
+#include <tuple>
+#include <vector>
+
+#include "meshquery/meshquery.hpp"
+#include "query/overlap_connectivity.hpp"
+#include "query/overlap_triangles.hpp"
+#include "support/scenes.hpp"
+
+namespace {
+
+using namespace mq;
+
+template <int N>
+struct Width {
+  static constexpr int value = N;
+};
+
+Scene bvh(const Mesh& m, int width) { return Scene::build(m, BuildOptions{.structure = Structure::bvh, .width = width}); }
+
+Triangle moved(const Triangle& t, const Transform& x) {
+  return {x.apply_point(t.v0), x.apply_point(t.v1), x.apply_point(t.v2)};
+}
+
+std::vector<PrimPair> brute_collide(const Mesh& a, const Mesh& b, const Transform& b_to_a) {
+  std::vector<PrimPair> out;
+  for (std::uint32_t i = 0; i < a.triangle_count(); ++i)
+    for (std::uint32_t j = 0; j < b.triangle_count(); ++j)
+      if (detail::tri_tri(a.triangle(i), moved(b.triangle(j), b_to_a))) out.push_back({i, j});
+  return out;
+}
+
+std::vector<PrimPair> brute_self(const Mesh& m) {
+  std::vector<PrimPair> out;
+  for (std::uint32_t i = 0; i < m.triangle_count(); ++i)
+    for (std::uint32_t j = i + 1; j < m.triangle_count(); ++j) {
+      const bool hit = detail::shared_corners(m, i, j) > 0 ? detail::meets_beyond_shared(m, i, j)
+                                                           : detail::tri_tri(m.triangle(i), m.triangle(j));
+      if (hit) out.push_back({i, j});
+    }
+  return out;
+}
+
+/// A rotation about a tilted axis by `angle`, then a translation.
+Transform rigid(float angle, Vec3 t) {
+  const float c = std::cos(angle), s = std::sin(angle);
+  const Vec3 k{0.48f, 0.6f, 0.64f};  // unit axis
+  Transform x;
+  const float K[3][3] = {{0, -k.z, k.y}, {k.z, 0, -k.x}, {-k.y, k.x, 0}};
+  for (int r = 0; r < 3; ++r)
+    for (int q = 0; q < 3; ++q) {
+      float kk = 0;
+      for (int m = 0; m < 3; ++m) kk += K[r][m] * K[m][q];
+      x.m[r][q] = (r == q ? 1.0f : 0.0f) + s * K[r][q] + (1 - c) * kk;
+    }
+  x.m[0][3] = t.x, x.m[1][3] = t.y, x.m[2][3] = t.z;
+  return x;
+}
+
+/// Welds a soup into an indexed mesh by exact position equality (so subdivided triangles share vertices).
+Mesh weld(const Mesh& soup) {
+  std::map<std::tuple<float, float, float>, std::uint32_t> ids;
+  std::vector<Vec3> pos;
+  std::vector<std::uint32_t> idx;
+  for (std::size_t t = 0; t < soup.triangle_count(); ++t)
+    for (std::uint32_t k = 0; k < 3; ++k) {
+      const Vec3 p = soup.positions()[soup.indices()[3 * t + k]];
+      auto [it, fresh] = ids.try_emplace({p.x, p.y, p.z}, static_cast<std::uint32_t>(pos.size()));
+      if (fresh) pos.push_back(p);
+      idx.push_back(it->second);
+    }
+  return Mesh::from_indexed(pos, idx);
+}
+
+}  // namespace
+
+TEST_CASE_TEMPLATE("overlap: collide equals brute force pair by pair", T, Width<4>, Width<8>) {
+  for (std::uint64_t seed = 0; seed < 5; ++seed) {
+    CAPTURE(seed);
+    const Mesh a = test::random_soup(10 + seed, 150 + 100 * seed), b = test::random_soup(40 + seed, 120 + 80 * seed);
+    for (const Transform& x : {Transform{}, rigid(0.4f + seed, {0.05f, -0.1f, 0.02f}), rigid(2.0f, {0.3f, 0.2f, 0.1f})}) {
+      const std::vector<PrimPair> want = brute_collide(a, b, x);
+      for (int wb : {4, 8}) {
+        CAPTURE(wb);
+        const Scene sa = bvh(a, T::value), sb = bvh(b, wb);
+        CHECK(collide(sa, sb, x) == want);
+        CHECK(intersects(sa, sb, x) == !want.empty());
+      }
+    }
+  }
+}
+
+TEST_CASE_TEMPLATE("overlap: touching, coplanar, identical and far meshes", T, Width<4>, Width<8>) {
+  const Mesh g = test::grid(8, 8);
+  // Identical meshes: every triangle meets itself and its neighbours.
+  CHECK(collide(bvh(g, T::value), bvh(g, 8)) == brute_collide(g, g, {}));
+  // Coplanar, overlapping: the same grid shifted by a third of a cell in its plane.
+  {
+    Transform x;
+    x.m[0][3] = 1.0f / 24.0f;
+    x.m[1][3] = 1.0f / 48.0f;
+    const auto want = brute_collide(g, g, x);
+    CHECK(!want.empty());
+    CHECK(collide(bvh(g, T::value), bvh(g, 4), x) == want);
+  }
+  // Touching: a grid standing on the first one along y = 0.5 (an edge on its faces), and one moved just off.
+  {
+    Transform up;  // rotate the grid into the xz plane, then move it to y = 0.5
+    up.m[1][1] = 0, up.m[1][2] = -1, up.m[2][1] = 1, up.m[2][2] = 0, up.m[1][3] = 0.5f;
+    const auto want = brute_collide(g, g, up);
+    CHECK(!want.empty());
+    CHECK(collide(bvh(g, T::value), bvh(g, T::value), up) == want);
+    up.m[2][3] = 1e-3f;
+    CHECK(collide(bvh(g, T::value), bvh(g, T::value), up).empty());
+    CHECK_FALSE(intersects(bvh(g, T::value), bvh(g, T::value), up));
+  }
+  // Far apart, and empty scenes.
+  Transform far;
+  far.m[0][3] = 10;
+  CHECK(collide(bvh(g, T::value), bvh(g, 8), far).empty());
+  CHECK(collide(bvh(Mesh{}, T::value), bvh(g, 8)).empty());
+  CHECK_FALSE(intersects(bvh(g, T::value), Scene()));
+}
+
+TEST_CASE("overlap: non-BVH scenes and thread counts give the same pairs") {
+  const Mesh a = test::random_soup(3, 600), b = test::random_soup(4, 500);
+  const Transform x = rigid(0.7f, {0.02f, 0.01f, 0.0f});
+  const auto want = brute_collide(a, b, x);
+  const Scene naive = Scene::build(a, BuildOptions{.structure = Structure::naive});
+  const Scene boxed = Scene::build(b, BuildOptions{.structure = Structure::bbox});
+  CHECK(collide(naive, boxed, x) == want);
+  CHECK(collide(naive, bvh(b, 4), x) == want);
+  for (int threads : {1, 2}) CHECK(collide(bvh(a, 8), bvh(b, 8), x, QueryOptions{.threads = threads}) == want);
+  CHECK(self_intersections(naive) == brute_self(a));
+}
+
+TEST_CASE_TEMPLATE("overlap: self-intersections", T, Width<4>, Width<8>) {
+  // A closed sphere, and a twice-subdivided flat triangle at any scale: none.
+  CHECK(self_intersections(bvh(test::sphere(24, 48), T::value)).empty());
+  for (float scale : {1e-3f, 1.0f, 1e3f, 1e6f}) {
+    CAPTURE(scale);
+    const Mesh tri = Mesh::from_soup(std::vector<Vec3>{{0, 0, 0}, {scale, 0.1f * scale, 0.3f * scale},
+                                                       {0.2f * scale, 0.9f * scale, -0.4f * scale}});
+    const Mesh flat = weld(test::subdivide(tri, 2));
+    REQUIRE(flat.triangle_count() == 16);
+    REQUIRE(flat.vertex_count() == 15);
+    CHECK(self_intersections(bvh(flat, T::value)).empty());
+  }
+  // Random soups (no shared indices) and a heavily perturbed, self-crossing sphere: equal to brute force.
+  const Mesh soup = test::random_soup(21, 400);
+  CHECK(self_intersections(bvh(soup, T::value)) == brute_self(soup));
+  const Mesh crumpled = test::sphere(10, 20, 1.0f, {}, 0.6f, 5);
+  const auto want = brute_self(crumpled);
+  CHECK(!want.empty());
+  CHECK(self_intersections(bvh(crumpled, T::value)) == want);
+}
+
+TEST_CASE("overlap: self-intersection policy for triangles sharing vertices") {
+  const auto self = [](std::vector<Vec3> pos, std::vector<std::uint32_t> idx) {
+    return self_intersections(Scene::build(Mesh::from_indexed(pos, idx), BuildOptions{.width = 4}));
+  };
+  const std::vector<PrimPair> one{{0, 1}}, none;
+  // Shared vertex 0 only.
+  CHECK(self({{0, 0, 0}, {2, 0, 0}, {0, 2, 0}, {1, 1, -1}, {1, 1, 1}}, {0, 1, 2, 0, 3, 4}) == one);  // pierces
+  CHECK(self({{0, 0, 0}, {2, 0, 0}, {0, 2, 0}, {-1, -1, -1}, {-1, -1, 1}}, {0, 1, 2, 0, 3, 4}) == none);  // vertex
+  CHECK(self({{0, 0, 0}, {2, 0, 0}, {0, 2, 0}, {2, 1, 0}, {1, 2, 0}}, {0, 1, 2, 0, 3, 4}) == one);  // coplanar wedge
+  CHECK(self({{0, 0, 0}, {2, 0, 0}, {0, 2, 0}, {-2, 0, 0}, {0, -2, 0}}, {0, 1, 2, 0, 3, 4}) == none);
+  CHECK(self({{0, 0, 0}, {2, 0, 0}, {0, 2, 0}, {3, 0, 0}, {3, 1, 0}}, {0, 1, 2, 0, 3, 4}) == one);  // along an edge
+  // Far vertex of one triangle touching the other: not only the shared vertex.
+  CHECK(self({{0, 0, 0}, {2, 0, 0}, {0, 2, 0}, {0.5f, 0.5f, 0}, {0, 0, 3}}, {0, 1, 2, 0, 3, 4}) == one);
+  // Shared edge 0-1.
+  CHECK(self({{0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {0.5f, 0.5f, 0}}, {0, 1, 2, 0, 1, 3}) == one);   // folded flat
+  CHECK(self({{0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {0.5f, -0.5f, 0}}, {0, 1, 2, 0, 1, 3}) == none);  // flat, opposite
+  CHECK(self({{0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {0.5f, 0.5f, 0.5f}}, {0, 1, 2, 0, 1, 3}) == none);  // bent
+  CHECK(self({{0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {-3, 3, 0}}, {0, 1, 2, 0, 1, 3}) == one);  // folded, edges cross
+  // The same positions as a soup (no shared indices): touching counts.
+  CHECK(self({{0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {0, 0, 0}, {1, 0, 0}, {0.5f, -0.5f, 0}}, {0, 1, 2, 3, 4, 5}) == one);
+}
