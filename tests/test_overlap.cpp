@@ -152,10 +152,14 @@ TEST_CASE_TEMPLATE("overlap: self-intersections", T, Width<4>, Width<8>) {
     REQUIRE(flat.vertex_count() == 15);
     CHECK(self_intersections(bvh(flat, T::value)).empty());
   }
-  // Random soups (no shared indices) and a heavily perturbed, self-crossing sphere: equal to brute force.
+  // Random soups (no shared indices) and a sphere whose north pole is pulled through its south side (its fan
+  // crosses the far side and its own neighbours): equal to brute force.
   const Mesh soup = test::random_soup(21, 400);
   CHECK(self_intersections(bvh(soup, T::value)) == brute_self(soup));
-  const Mesh crumpled = test::sphere(10, 20, 1.0f, {}, 0.6f, 5);
+  const Mesh sphere = test::sphere(10, 20, 1.0f, {}, 0.1f, 5);
+  std::vector<Vec3> pos(sphere.positions().begin(), sphere.positions().end());
+  pos[0] = {0.1f, 0.05f, -1.5f};
+  const Mesh crumpled = Mesh::from_indexed(pos, sphere.indices());
   const auto want = brute_self(crumpled);
   CHECK(!want.empty());
   CHECK(self_intersections(bvh(crumpled, T::value)) == want);

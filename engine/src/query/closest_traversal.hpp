@@ -19,8 +19,12 @@
 namespace mq::detail {
 
 /// Extra distance added to every bound before culling a box or filtering a SIMD lane, so that float rounding in
-/// the box and SIMD triangle distances (a few ulp of the coordinate magnitude) can never cull a triangle whose
-/// scalar distance would win. Results therefore depend only on the scalar reference, as in the naive scene.
+/// the box and SIMD triangle distances can never cull a triangle whose scalar distance would win; results then
+/// depend only on the scalar reference, as in the naive scene. Box distances are within a few ulp of the
+/// coordinate magnitude m; the float triangle kernel overestimates most on slivers seen from off their plane (its
+/// inside test flips, leaving an edge distance up to half the sliver's height): at most 172 ulp * m over 1.2M
+/// stress cases (slivers of relative height 1e-7..1, scales 1e-2..1e4, offsets 1e4). The slack is 1024 ulp * m
+/// (1.2e-4 m), which costs nothing measurable: typical query distances are far larger.
 template <int W>
 float closest_slack(const WideNode<W>& root, Vec3 p) {
   float m = std::fmax(std::fabs(p.x), std::fmax(std::fabs(p.y), std::fabs(p.z)));
@@ -30,7 +34,7 @@ float closest_slack(const WideNode<W>& root, Vec3 p) {
     m = std::fmax(m, std::fmax(std::fabs(root.lo_y[i]), std::fabs(root.hi_y[i])));
     m = std::fmax(m, std::fmax(std::fabs(root.lo_z[i]), std::fabs(root.hi_z[i])));
   }
-  return 16.0f * FLT_EPSILON * m + FLT_MIN;
+  return 1024.0f * FLT_EPSILON * m + FLT_MIN;
 }
 
 /// Visits, nearest first, every leaf block whose box is within sqrt(bound2) of p; `bound2` may shrink while
