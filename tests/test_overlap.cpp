@@ -10,7 +10,6 @@
 
 #include "meshquery/meshquery.hpp"
 #include "query/overlap_connectivity.hpp"
-#include "query/overlap_triangles.hpp"
 #include "support/scenes.hpp"
 
 namespace {
@@ -24,6 +23,10 @@ struct Width {
 
 Scene bvh(const Mesh& m, int width) { return Scene::build(m, BuildOptions{.structure = Structure::bvh, .width = width}); }
 
+bool intersect(const Triangle& a, const Triangle& b) {
+  return triangles_intersect(a.v0, a.v1, a.v2, b.v0, b.v1, b.v2);
+}
+
 Triangle moved(const Triangle& t, const Transform& x) {
   return {x.apply_point(t.v0), x.apply_point(t.v1), x.apply_point(t.v2)};
 }
@@ -32,7 +35,7 @@ std::vector<PrimPair> brute_collide(const Mesh& a, const Mesh& b, const Transfor
   std::vector<PrimPair> out;
   for (std::uint32_t i = 0; i < a.triangle_count(); ++i)
     for (std::uint32_t j = 0; j < b.triangle_count(); ++j)
-      if (detail::tri_tri(a.triangle(i), moved(b.triangle(j), b_to_a))) out.push_back({i, j});
+      if (intersect(a.triangle(i), moved(b.triangle(j), b_to_a))) out.push_back({i, j});
   return out;
 }
 
@@ -40,9 +43,7 @@ std::vector<PrimPair> brute_self(const Mesh& m) {
   std::vector<PrimPair> out;
   for (std::uint32_t i = 0; i < m.triangle_count(); ++i)
     for (std::uint32_t j = i + 1; j < m.triangle_count(); ++j) {
-      const bool hit = detail::shared_corners(m, i, j) > 0 ? detail::meets_beyond_shared(m, i, j)
-                                                           : detail::tri_tri(m.triangle(i), m.triangle(j));
-      if (hit) out.push_back({i, j});
+      if (detail::meets_beyond_shared(m, i, j)) out.push_back({i, j});
     }
   return out;
 }

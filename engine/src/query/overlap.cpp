@@ -8,7 +8,7 @@
 #include "bvh/bvh_scene.hpp"
 #include "query/overlap_connectivity.hpp"
 #include "query/overlap_leaves.hpp"
-#include "query/overlap_triangles.hpp"
+#include "meshquery/geometry.hpp"
 #include "query/overlap_traversal.hpp"
 
 namespace mq {
@@ -115,7 +115,9 @@ decltype(auto) with_widths(const BvhOf& a, const BvhOf& b, Fn&& fn) {
 }
 
 /// The exact triangle-triangle test (touching counts).
-bool plain_test(std::uint32_t, std::uint32_t, const Triangle& ta, const Triangle& tb) { return detail::tri_tri(ta, tb); }
+bool plain_test(std::uint32_t, std::uint32_t, const Triangle& ta, const Triangle& tb) {
+  return triangles_intersect(ta.v0, ta.v1, ta.v2, tb.v0, tb.v1, tb.v2);
+}
 
 void sort_unique(std::vector<PrimPair>& pairs) {
   std::sort(pairs.begin(), pairs.end());
@@ -153,7 +155,7 @@ std::vector<PrimPair> self_intersections(const Scene& scene, const QueryOptions&
       if (pa == pb) return false;
       // Pairs sharing vertex indices always touch there: decide whether they also meet elsewhere.
       if (detail::shared_corners(mesh, pa, pb) > 0) return detail::meets_beyond_shared(mesh, pa, pb);
-      return detail::tri_tri(ta, tb);
+      return plain_test(pa, pb, ta, tb);
     };
     return overlap_bvhs<true>(x, y, Transform{}, self_test, [&](std::uint32_t pa, std::uint32_t pb) {
       pairs.push_back(PrimPair{std::min(pa, pb), std::max(pa, pb)});
