@@ -68,6 +68,19 @@ std::vector<LeafInfo> leaves_of(const detail::KdTreeArrays& a) {
   return out;
 }
 
+// True when a leaf containing point q (closed leaf boxes) references `prim`.
+bool leaf_references(const detail::KdTreeArrays& a, std::uint32_t node, const double q[3], std::uint32_t prim) {
+  const detail::KdNode& n = a.nodes[node];
+  if (n.is_leaf()) {
+    for (std::uint32_t i = n.first(); i < n.first() + n.count(); ++i)
+      if (a.prim_indices[i] == prim) return true;
+    return false;
+  }
+  const double s = n.split(), x = q[n.axis()];
+  if (x <= s && leaf_references(a, node + 1, q, prim)) return true;
+  return x >= s && leaf_references(a, n.above_child(), q, prim);
+}
+
 }  // namespace
 
 TEST_CASE("kdtree: node layout round-trips") {
@@ -101,7 +114,7 @@ TEST_CASE("kdtree: clipping a triangle to a box is exact and conservative") {
   CHECK(c.hi.y == 2.0f);
 }
 
-TEST_CASE("kdtree: every triangle is referenced from every leaf it touches; budget and depth hold") {
+TEST_CASE("kdtree: every point of a triangle lies in a leaf referencing it; budget and depth hold") {
   for (const auto& [name, mesh] : test::standard_meshes(false)) {
     CAPTURE(name);
     const Scene scene = Scene::build(mesh, kd_options());
@@ -126,16 +139,19 @@ TEST_CASE("kdtree: every triangle is referenced from every leaf it touches; budg
       REQUIRE(p < mesh.triangle_count());
       CHECK(mesh.is_finite_triangle(p));
     }
-    if (mesh.triangle_count() > 5000) continue;  // the all-pairs check below is quadratic
+    // Every point of every triangle lies in some leaf that references the triangle: checked at the corners, edge
+    // midpoints and interior points with dyadic barycentrics (exact in double), walking down both children when a
+    // point lies on a split plane.
     std::size_t missing = 0;
-    for (const LeafInfo& leaf : leaves) {
-      std::vector<std::uint32_t> ids(a.prim_indices.begin() + leaf.first,
-                                     a.prim_indices.begin() + leaf.first + leaf.count);
-      std::sort(ids.begin(), ids.end());
-      for (std::uint32_t p = 0; p < mesh.triangle_count(); ++p) {
-        if (!mesh.is_finite_triangle(p)) continue;
-        if (detail::clip_triangle_to_box(mesh.triangle(p), leaf.box).is_empty()) continue;
-        if (!std::binary_search(ids.begin(), ids.end(), p)) ++missing;
+    const double weights[][3] = {{1, 0, 0}, {0, 1, 0},       {0, 0, 1},         {0.5, 0.5, 0},    {0, 0.5, 0.5},
+                                 {0.5, 0, 0.5}, {0.25, 0.25, 0.5}, {0.125, 0.375, 0.5}, {0.75, 0.125, 0.125}};
+    for (std::uint32_t p = 0; p < mesh.triangle_count(); ++p) {
+      if (!mesh.is_finite_triangle(p)) continue;
+      const Triangle t = mesh.triangle(p);
+      for (const auto& w : weights) {
+        double q[3];
+        for (int k = 0; k < 3; ++k) q[k] = w[0] * t.v0[k] + w[1] * t.v1[k] + w[2] * t.v2[k];
+        if (!leaf_references(a, 0, q, p)) ++missing;
       }
     }
     CHECK(missing == 0);

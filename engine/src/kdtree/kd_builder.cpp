@@ -23,6 +23,8 @@ namespace {
 // Subtrees at least this large build their two children as separate tasks (then relocate them into place).
 // The layout does not depend on it, so the tree is the same for any thread count.
 constexpr std::size_t parallel_min_refs = 8192;
+// Nodes up to this size evaluate every candidate plane (event sweep); larger ones use binned planes.
+constexpr std::size_t exact_max_refs = 1024;
 
 // A depth-first node array and its leaves' prim ids; an inner node's above-child index is relative to `nodes`.
 struct Subtree {
@@ -76,10 +78,10 @@ void KdBuilder::partition(NodeTask& task, const KdSplit& split, NodeTask& below,
   below.refs.reserve(split.below);
   above.refs.reserve(split.above);
   for (const KdRef& r : task.refs) {
-    const bool in_below = r.box.lo[axis] <= split.split;
-    const bool in_above = r.box.hi[axis] >= split.split;
+    const bool in_below = kd_goes_below(r.box, axis, split.split);
+    const bool in_above = kd_goes_above(r.box, axis, split.split);
     if (in_below && in_above) {
-      // Crossing (or touching) the plane: exact bounds of the triangle inside each child. When rounding leaves no
+      // Crossing the plane: exact bounds of the triangle inside each child. When rounding leaves no
       // polygon, fall back to the conservative box of the reference within the child.
       const Triangle t = mesh_.triangle(r.prim);
       for (NodeTask* child : {&below, &above}) {
@@ -99,6 +101,8 @@ void KdBuilder::partition(NodeTask& task, const KdSplit& split, NodeTask& below,
     }
   }
   std::vector<KdRef>().swap(task.refs);
+  if (below.refs.size() != split.below || above.refs.size() != split.above)
+    throw Error("kdtree: internal error: split counts disagree with the partition");
   // Share the spare budget in proportion to the children's sizes (integer arithmetic: deterministic).
   const std::uint64_t used = below.refs.size() + above.refs.size();
   const std::uint64_t spare = task.budget > used ? task.budget - used : 0;
@@ -128,7 +132,9 @@ void KdBuilder::append(Subtree& out, Subtree&& part) {
 void KdBuilder::build(NodeTask task, Subtree& out) const {
   const std::uint64_t n = task.refs.size();
   if (n <= 1 || task.depth >= max_depth_) return make_leaf(task, out);
-  const KdSplit split = find_kd_split(task.box, task.refs, bins_, costs_, task.budget);
+  thread_local std::vector<float> scratch;
+  const KdSplit split = n <= exact_max_refs ? find_kd_split_exact(task.box, task.refs, costs_, task.budget, scratch)
+                                            : find_kd_split(task.box, task.refs, bins_, costs_, task.budget);
   if (split.axis < 0) return make_leaf(task, out);
   // pbrt-v3's termination: a split costlier than the leaf is tolerated a few times on a path (it may enable good
   // splits below), but not for small nodes.

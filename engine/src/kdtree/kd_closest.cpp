@@ -8,6 +8,21 @@
 #include "meshquery/geometry.hpp"
 
 namespace mq::detail {
+namespace {
+
+double triangle_box_distance2(DVec3 p, const Triangle& t) {
+  const double px[3] = {p.x, p.y, p.z};
+  double d2 = 0.0;
+  for (int k = 0; k < 3; ++k) {
+    const double lo = std::fmin(t.v0[k], std::fmin(t.v1[k], t.v2[k]));
+    const double hi = std::fmax(t.v0[k], std::fmax(t.v1[k], t.v2[k]));
+    const double d = px[k] < lo ? lo - px[k] : (px[k] > hi ? px[k] - hi : 0.0);
+    d2 += d * d;
+  }
+  return d2;
+}
+
+}  // namespace
 
 ClosestPoint KdTreeScene::closest_point(Vec3 p, float max_dist) const {
   ClosestPoint out;
@@ -19,6 +34,9 @@ ClosestPoint KdTreeScene::closest_point(Vec3 p, float max_dist) const {
     for (std::uint32_t i = first; i < first + count; ++i) {
       const std::uint32_t prim = arrays_.prim_indices[i];
       const Triangle tri = mesh().triangle(prim);
+      // The distance to the triangle's box is a lower bound (exact here: double differences of floats); a triangle
+      // whose box is clearly beyond the best cannot win, so skip the full computation.
+      if (triangle_box_distance2(pd, tri) > best.dist2 * (1.0 + 1e-9)) continue;
       const TrianglePointD r = closest_point_on_triangle_d(pd, DVec3(tri.v0), DVec3(tri.v1), DVec3(tri.v2));
       if (r.dist2 < best.dist2 || (r.dist2 == best.dist2 && prim < best_prim)) {
         best = r;

@@ -2,6 +2,7 @@
 // Binned SAH split search for one KD-tree node over its triangles' clipped bounds.
 #include <cstdint>
 #include <span>
+#include <vector>
 
 #include "kdtree/kd_builder.hpp"
 
@@ -13,9 +14,17 @@ struct KdRef {
   std::uint32_t prim = 0;
 };
 
-/// A split plane and what it costs. A reference goes below when box.lo[axis] <= split and above when
-/// box.hi[axis] >= split (both when it touches or crosses the plane): conservative, so a ray or point query that
-/// reaches the triangle through either child finds it.
+/// Which side of the plane `s` on `axis` a reference goes to: below when part of its (conservative, clipped) box lies
+/// strictly below, above when part lies strictly above, both when it crosses. A box touching the plane from one side
+/// goes to that side only, and a box lying in the plane goes below. Exact for the closed child regions: every point
+/// of the triangle inside the node lies in a child that references it (traversals widen their plane decisions by a
+/// rounding slack, so a query reaching a point on the plane visits both children).
+inline bool kd_goes_below(const Aabb& b, int axis, float s) {
+  return b.lo[axis] < s || (b.lo[axis] == s && b.hi[axis] == s);
+}
+inline bool kd_goes_above(const Aabb& b, int axis, float s) { return b.hi[axis] > s; }
+
+/// A split plane and what it costs.
 struct KdSplit {
   int axis = -1;  ///< -1: no valid split
   float split = 0.0f;
@@ -32,5 +41,10 @@ double kd_box_measure(const Aabb& box, bool use_length);
 /// or no plane fits the budget.
 KdSplit find_kd_split(const Aabb& box, std::span<const KdRef> refs, int bins, const KdCosts& costs,
                       std::uint64_t budget);
+
+/// The cheapest split over every candidate plane: each reference's lo and hi bound strictly inside the box, i.e.
+/// the event sweep of Wald and Havran 2006 (sorted bounds, exact counts), O(n log n). `scratch` is reused storage.
+KdSplit find_kd_split_exact(const Aabb& box, std::span<const KdRef> refs, const KdCosts& costs,
+                            std::uint64_t budget, std::vector<float>& scratch);
 
 }  // namespace mq::detail
