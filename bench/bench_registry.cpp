@@ -98,7 +98,7 @@ void RatioReporter::write_summary(std::ostream& out) const {
     }
     const double speedup = r->seconds / m->seconds;
     const char* verdict = q.target <= 0 ? "" : (speedup >= q.target ? "meets" : "below");
-    std::snprintf(line, sizeof line, "| %s | %.3f | %.3f | %.2fx | %s | %s |\n", q.label.c_str(), m->seconds * 1e3,
+    std::snprintf(line, sizeof line, "| %s | %.3f | %.3f | %.3gx | %s | %s |\n", q.label.c_str(), m->seconds * 1e3,
                   r->seconds * 1e3, speedup, q.target > 0 ? (std::to_string(q.target).substr(0, 4) + "x").c_str() : "",
                   verdict);
     out << line;

@@ -2,8 +2,11 @@
 // and the reference libraries side by side in one run, then a summary of meshquery/reference speedups and of the
 // validations that ran before timing.
 //
-//   meshquery_bench [--quick] [--mq_summary=FILE.md] [--mq_tsv=FILE.tsv] [--mq_max_mismatch=F] [benchmark flags]
+//   meshquery_bench [--quick] [--mq_scenes=A,B,...] [--mq_min_time=S] [--mq_summary=FILE.md] [--mq_tsv=FILE.tsv]
+//                   [--mq_max_mismatch=F] [benchmark flags, e.g. --benchmark_filter=REGEX]
 //
+// Scenes: sphere20k, armadillo, overlap, armadillo_s2 (832K), armadillo_s4 (13.3M), or any CGAL sample mesh
+// name with an optional _s<k> subdivision suffix; collide cases run on armadillo (and armadillo_s1 in full mode).
 // --quick (or MQ_BENCH_QUICK=1): small scenes, 2 iterations per case: the CI smoke test, well under a minute.
 // Exits 1 when a validation found more than F (default 0.01) of its sample disagreeing.
 #include <cstdio>
@@ -38,10 +41,14 @@ std::string case_name(const std::string& kind, const std::string& scene, const s
 
 namespace {
 
-void register_all() {
+void register_all(const std::string& scene_list) {
   std::vector<SceneCases> scenes;
   std::vector<std::string> collide_scenes;
-  if (config().quick) {
+  if (!scene_list.empty()) {
+    std::stringstream ss(scene_list);
+    for (std::string sc; std::getline(ss, sc, ',');) scenes.push_back({sc, sc.find("_s4") != std::string::npos});
+    collide_scenes = {"armadillo"};
+  } else if (config().quick) {
     scenes = {{"sphere20k"}, {"armadillo"}};
     collide_scenes = {"armadillo"};
   } else {
@@ -90,7 +97,7 @@ void reference_notices() {
 
 int main(int argc, char** argv) {
   using namespace mqb;
-  std::string summary_path, tsv_path;
+  std::string summary_path, tsv_path, scene_list;
   double max_mismatch = 0.01;
   if (const char* q = std::getenv("MQ_BENCH_QUICK"); q && std::strcmp(q, "0") != 0 && *q) config().quick = true;
   // Our flags first; the rest goes to Google Benchmark.
@@ -99,6 +106,10 @@ int main(int argc, char** argv) {
     const std::string a = argv[i];
     if (a == "--quick")
       config().quick = true;
+    else if (a.rfind("--mq_scenes=", 0) == 0)
+      scene_list = a.substr(12);
+    else if (a.rfind("--mq_min_time=", 0) == 0)
+      config().min_time = std::stod(a.substr(14));
     else if (a.rfind("--mq_summary=", 0) == 0)
       summary_path = a.substr(13);
     else if (a.rfind("--mq_tsv=", 0) == 0)
@@ -114,7 +125,7 @@ int main(int argc, char** argv) {
   if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 2;
   benchmark::AddCustomContext("mode", config().quick ? "quick" : "full");
   reference_notices();
-  register_all();
+  register_all(scene_list);
 
   RatioReporter reporter(isatty(fileno(stdout)) ? benchmark::ConsoleReporter::OO_ColorTabular
                                                  : benchmark::ConsoleReporter::OO_Tabular);

@@ -27,10 +27,12 @@ load_after="$(cut -d' ' -f1-3 /proc/loadavg)"
 [ -s "$out/summary.md" ] || { echo "report.sh: the bench wrote no summary (exit $status)" >&2; exit 1; }
 
 plot_line="(no plot: gnuplot not installed — apt-get install gnuplot-nox)"
-if [ "$(wc -l < "$out/ratios.tsv")" -le 1 ]; then
+# The plot shows the ratios that have a target (the table has them all).
+awk -F'\t' 'NR == 1 || $3 > 0' "$out/ratios.tsv" > "$out/plot.tsv"
+if [ "$(wc -l < "$out/plot.tsv")" -le 1 ]; then
   plot_line="(no plot: no ratio could be computed in this run)"
 elif command -v gnuplot >/dev/null; then
-  gnuplot -e "in='$out/ratios.tsv'; out='$root/bench/ratios.png'; title='meshquery speedup over Embree 3 / CGAL / FCL, commit $commit'" \
+  gnuplot -e "in='$out/plot.tsv'; out='$root/bench/ratios.png'; title='meshquery speedup over Embree 3 / CGAL / FCL (cases with a target), commit $commit'" \
     "$root/bench/plot.gp"
   plot_line="![speedups](ratios.png)"
 fi
