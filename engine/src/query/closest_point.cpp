@@ -1,15 +1,101 @@
-// PLACEHOLDER (closest-point issue).
+// Closest point and all-triangles-within-radius queries on the W-wide BVH.
+//
+// The SIMD kernels (point to W boxes, point to W triangles) only filter: every triangle that could change the
+// answer is decided by the scalar double-precision reference (math/closest_triangle.hpp) with the rule of the
+// naive scene (accel/brute_force.hpp: smallest squared distance in double, ties to the smaller prim id, found when
+// the float distance <= max_dist), so the BVH returns exactly the naive answer: same prim, and bitwise the same
+// point, distance, u and v.
+#include <cmath>
+
 #include "bvh/bvh_scene.hpp"
+#include "math/closest_triangle.hpp"
+#include "meshquery/geometry.hpp"
+#include "query/closest_traversal.hpp"
+#include "simd/point_triangle_distance.hpp"
 
 namespace mq::detail {
+
+namespace {
+
+/// The squared SIMD distances of a block's lanes, and the bit set of its real (non-padding) lanes whose distance
+/// is not above bound2 (NaN lanes included: the reference decides them).
 template <int W>
-ClosestPoint BvhScene<W>::closest_point(Vec3, float) const { throw Error("bvh closest_point: not implemented yet"); }
-template <int W>
-void BvhScene<W>::triangles_within(Vec3, float, std::vector<std::uint32_t>&) const {
-  throw Error("bvh triangles_within: not implemented yet");
+std::uint32_t candidate_lanes(const TriangleBlock<W>& blk, Vec3 p, float bound2, float (&d2)[W]) {
+  const simd::vfloat<W> d = point_triangle_distance2<W>(blk, p);
+  simd::store<W>(d2, d);
+  const simd::vint<W> prims = simd::load_int<W>(blk.prim);
+  const std::uint32_t padding = simd::movemask<W>(simd::as_fmask<W>(prims == simd::vint<W>(-1)));
+  return ~(simd::movemask<W>(d > simd::vfloat<W>(bound2)) | padding) & ((1u << W) - 1u);
 }
+
+template <int W>
+Triangle lane_triangle(const TriangleBlock<W>& blk, int i) {
+  return {{blk.v0_x[i], blk.v0_y[i], blk.v0_z[i]}, {blk.v1_x[i], blk.v1_y[i], blk.v1_z[i]},
+          {blk.v2_x[i], blk.v2_y[i], blk.v2_z[i]}};
+}
+
+}  // namespace
+
+template <int W>
+ClosestPoint BvhScene<W>::closest_point(Vec3 p, float max_dist) const {
+  const auto& nodes = arrays_.nodes;
+  // Nothing to find: no finite triangle, a non-finite point, or a NaN / negative range.
+  if (nodes.empty() || !is_finite(p) || !(max_dist >= 0.0f)) return ClosestPoint{};
+
+  const float slack = closest_slack(nodes[0], p);
+  const DVec3 pd(p);
+  TrianglePointD best;  // dist2 = +inf
+  std::uint32_t best_prim = invalid_prim;
+  float bound = max_dist + slack;
+  float bound2 = bound * bound;
+
+  traverse_nearest<W>(nodes, arrays_.blocks, p, bound2, [&](const TriangleBlock<W>& blk) {
+    alignas(64) float d2[W];
+    for (std::uint32_t bits = candidate_lanes(blk, p, bound2, d2); bits != 0; bits = simd::clear_first(bits)) {
+      const int i = simd::first_bit(bits);
+      if (d2[i] > bound2) continue;  // overtaken by a lane of this block
+      const Triangle t = lane_triangle(blk, i);
+      if (!is_finite(t.v0) || !is_finite(t.v1) || !is_finite(t.v2)) continue;
+      const TrianglePointD r = closest_point_on_triangle_d(pd, DVec3(t.v0), DVec3(t.v1), DVec3(t.v2));
+      if (r.dist2 < best.dist2 || (r.dist2 == best.dist2 && blk.prim[i] < best_prim)) {
+        best = r;
+        best_prim = blk.prim[i];
+        bound = std::fmin(max_dist, float(std::sqrt(best.dist2))) + slack;
+        bound2 = bound * bound;
+      }
+    }
+  });
+  ClosestPoint out;
+  if (best_prim == invalid_prim) return out;
+  const float distance = float(std::sqrt(best.dist2));
+  if (!(distance <= max_dist)) return out;
+  out.point = to_float(best.point);
+  out.distance = distance;
+  out.u = float(best.u);
+  out.v = float(best.v);
+  out.prim = best_prim;
+  return out;
+}
+
+template <int W>
+void BvhScene<W>::triangles_within(Vec3 p, float radius, std::vector<std::uint32_t>& out) const {
+  const auto& nodes = arrays_.nodes;
+  if (nodes.empty() || !is_finite(p) || !(radius >= 0.0f)) return;
+  const float bound = radius + closest_slack(nodes[0], p);
+  const float bound2 = bound * bound;
+  traverse_nearest<W>(nodes, arrays_.blocks, p, bound2, [&](const TriangleBlock<W>& blk) {
+    alignas(64) float d2[W];
+    for (std::uint32_t bits = candidate_lanes(blk, p, bound2, d2); bits != 0; bits = simd::clear_first(bits)) {
+      const int i = simd::first_bit(bits);
+      const Triangle t = lane_triangle(blk, i);
+      if (closest_point_on_triangle(p, t.v0, t.v1, t.v2).distance <= radius) out.push_back(blk.prim[i]);
+    }
+  });
+}
+
 template ClosestPoint BvhScene<4>::closest_point(Vec3, float) const;
 template ClosestPoint BvhScene<8>::closest_point(Vec3, float) const;
 template void BvhScene<4>::triangles_within(Vec3, float, std::vector<std::uint32_t>&) const;
 template void BvhScene<8>::triangles_within(Vec3, float, std::vector<std::uint32_t>&) const;
+
 }  // namespace mq::detail
