@@ -310,3 +310,79 @@ TEST_CASE("kdtree: large degenerate scenes equal the naive baseline") {
     check_against_naive(mesh, 77, {40, 6, 8, 4});
   }
 }
+
+TEST_CASE("kdtree: watertight on closed spheres (rays at every vertex and edge point), also far from the origin") {
+  struct Config {
+    float scale;
+    Vec3 offset;
+  };
+  const Config configs[] = {{1e-3f, {}}, {1.0f, {}}, {1e3f, {}}, {10.0f, {1e5f, 0, 0}},
+                            {100.0f, {148376.0f, 1234.0f, -223423.0f}}};
+  for (const Config& cfg : configs) {
+    const Mesh m = test::sphere(10, 20, cfg.scale, cfg.offset, 0.2f, 5);
+    const Scene naive = Scene::build(m, {.structure = Structure::naive});
+    const Scene kd = Scene::build(m, kd_options());
+    const std::span<const Vec3> pos = m.positions();
+    const std::span<const std::uint32_t> idx = m.indices();
+    std::vector<Vec3> targets(pos.begin(), pos.end());
+    for (std::size_t t = 0; t < m.triangle_count(); ++t)
+      for (int k = 0; k < 3; ++k) {
+        const Vec3 p = pos[idx[3 * t + k]], q = pos[idx[3 * t + (k + 1) % 3]];
+        targets.push_back(p + (q - p) * 0.5f);
+      }
+    std::size_t misses = 0;
+    for (const Vec3& o : {cfg.offset, cfg.offset + Vec3{0.3f, -0.2f, 0.1f} * cfg.scale})
+      for (const Vec3& target : targets) {
+        const Ray ray{o, target - o};
+        if (ray.direction == Vec3{}) continue;
+        const Hit h = kd.intersect(ray);
+        misses += h.is_hit() ? 0 : 1;
+        check_same_hit(h, naive.intersect(ray));
+        CHECK(kd.occluded(ray));
+      }
+    CHECK_MESSAGE(misses == 0, "scale " << cfg.scale << " offset " << cfg.offset.x << ": " << misses << " misses");
+  }
+}
+
+TEST_CASE("kdtree: rays lying in split planes, crossing them at vertices, and axis-parallel rays equal naive") {
+  for (const Mesh& m : {test::grid(12, 9, 1.0f, {0.25f, -3.0f, 2.0f}), test::sphere(12, 24, 2.0f, {1, 2, 3}),
+                        test::random_soup(9, 400)}) {
+    const Scene naive = Scene::build(m, {.structure = Structure::naive});
+    const Scene kd = Scene::build(m, kd_options());
+    const auto& a = kd_of(kd).arrays();
+    const Aabb box = query_box(m);
+    test::Rng rng(5);
+    std::vector<Ray> rays;
+    for (std::size_t i = 0; i < a.nodes.size() && rays.size() < 3000; ++i) {
+      const detail::KdNode& n = a.nodes[i];
+      if (n.is_leaf()) continue;
+      const int axis = n.axis();
+      Vec3 o = rng.point_in(box), d = rng.direction();
+      float* oc = axis == 0 ? &o.x : (axis == 1 ? &o.y : &o.z);
+      float* dc = axis == 0 ? &d.x : (axis == 1 ? &d.y : &d.z);
+      *oc = n.split();
+      *dc = 0.0f;  // in the plane
+      rays.push_back({o, d, 0, inf});
+      rays.push_back({o, -d, -inf, inf});
+      // Crossing the plane exactly at a mesh vertex.
+      const Vec3 v = m.positions()[rng.below(m.positions().size())];
+      const Vec3 from = rng.point_in(box);
+      if (!(v == from)) rays.push_back({from, v - from, 0, inf});
+    }
+    for (int axis = 0; axis < 3; ++axis)  // axis-parallel rays through vertices
+      for (std::size_t k = 0; k < 200; ++k) {
+        const Vec3 v = m.positions()[rng.below(m.positions().size())];
+        Vec3 d{};
+        (axis == 0 ? d.x : (axis == 1 ? d.y : d.z)) = (k % 2) ? 1.0f : -1.0f;
+        rays.push_back({v - d * 10.0f, d, 0, inf});
+      }
+    std::size_t hits = 0;
+    for (const Ray& r : rays) {
+      const Hit want = naive.intersect(r);
+      hits += want.is_hit() ? 1 : 0;
+      check_same_hit(kd.intersect(r), want);
+      CHECK(kd.occluded(r) == naive.occluded(r));
+    }
+    CHECK(hits > rays.size() / 10);
+  }
+}

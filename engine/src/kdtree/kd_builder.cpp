@@ -24,7 +24,7 @@ namespace {
 // The layout does not depend on it, so the tree is the same for any thread count.
 constexpr std::size_t parallel_min_refs = 8192;
 // Nodes up to this size evaluate every candidate plane (event sweep); larger ones use binned planes.
-constexpr std::size_t exact_max_refs = 1024;
+constexpr std::size_t exact_max_refs = 256;
 
 // A depth-first node array and its leaves' prim ids; an inner node's above-child index is relative to `nodes`.
 struct Subtree {
