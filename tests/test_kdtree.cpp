@@ -386,3 +386,23 @@ TEST_CASE("kdtree: rays lying in split planes, crossing them at vertices, and ax
     CHECK(hits > rays.size() / 10);
   }
 }
+
+TEST_CASE("kdtree: extreme magnitudes (1e30 and 1e-30 scenes, rays from 3e38) equal naive") {
+  std::size_t hits = 0;
+  for (const Mesh& m : {test::random_soup(11, 300, 1e30f, {}, 0.3f), test::random_soup(12, 300, 1e-30f, {}, 0.3f),
+                        test::random_soup(13, 300, 1.0f, {-3e38f, 0, 0}, 0.3f)}) {
+    hits += check_against_naive(m, 99, {200, 8, 40, 10});
+    const Scene naive = Scene::build(m, {.structure = Structure::naive});
+    const Scene kd = Scene::build(m, kd_options());
+    const Aabb box = query_box(m);
+    test::Rng rng(3);
+    for (int i = 0; i < 200; ++i) {  // from very far away towards points in the box
+      const Vec3 target = rng.point_in(box);
+      const Vec3 origin = rng.direction() * 3e38f;
+      const Ray r{origin, target - origin, 0, inf};
+      check_same_hit(kd.intersect(r), naive.intersect(r));
+      CHECK(kd.occluded(r) == naive.occluded(r));
+    }
+  }
+  CHECK(hits > 0);
+}

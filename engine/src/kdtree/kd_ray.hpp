@@ -58,6 +58,7 @@ void kd_traverse(const KdTreeArrays& a, KdRay& kr, Leaf&& leaf) {
     if (t0 > t1) std::swap(t0, t1);
     t0 -= kr.slack(axis, std::fabs(lo) > std::fabs(hi) ? lo : hi, t0);
     t1 += kr.slack(axis, std::fabs(lo) > std::fabs(hi) ? lo : hi, t1);
+    if (!(std::isfinite(t0) && std::isfinite(t1))) continue;  // overflow (absurd magnitudes): do not clip
     tnear = std::max(tnear, t0);
     tfar = std::min(tfar, t1);
   }
@@ -78,8 +79,13 @@ void kd_traverse(const KdTreeArrays& a, KdRay& kr, Leaf&& leaf) {
         const int axis = n.axis();
         const float s = n.split(), o = ray.origin[axis], d = ray.direction[axis];
         const std::uint32_t below = node + 1, above = n.above_child();
-        if (d == 0.0f || !std::isfinite(kr.inv_d[axis])) {
-          // Parallel to the plane: the side of the origin, or both when the ray may lie in (or cross) the plane.
+        float tplane = 0.0f, slack = 0.0f;
+        const bool crossing = d != 0.0f && std::isfinite(kr.inv_d[axis]) &&
+                              std::isfinite(tplane = (s - o) * kr.inv_d[axis]) &&
+                              std::isfinite(slack = kr.slack(axis, s, tplane));
+        if (!crossing) {
+          // Parallel to the plane: the side of the origin, or both when the ray may lie in (or cross) the plane
+          // (also when the crossing overflows float).
           if (d == 0.0f && o < s) {
             node = below;
           } else if (d == 0.0f && o > s) {
@@ -92,8 +98,6 @@ void kd_traverse(const KdTreeArrays& a, KdRay& kr, Leaf&& leaf) {
         }
         // Near child first: below when the ray runs towards +axis.
         const std::uint32_t near_child = d > 0.0f ? below : above, far_child = d > 0.0f ? above : below;
-        const float tplane = (s - o) * kr.inv_d[axis];
-        const float slack = kr.slack(axis, s, tplane);
         const bool visit_near = tplane + slack >= tnear, visit_far = tplane - slack <= tfar;
         if (visit_near && visit_far) {
           stack[top++] = {far_child, std::max(tnear, tplane - slack), tfar};
