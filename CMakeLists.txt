@@ -43,6 +43,9 @@ mq_require(xsimd    libxsimd-dev)
 # Debian's xsimd target drags in a bogus -lxtl; meshquery only needs its (header-only) include directory.
 get_target_property(MQ_XSIMD_INCLUDE_DIRS xsimd INTERFACE_INCLUDE_DIRECTORIES)
 
+if(MQ_BUILD_FUZZ)
+  include(${CMAKE_CURRENT_SOURCE_DIR}/fuzz/fuzz_flags.cmake)  # clang + coverage instrumentation for the fuzzers
+endif()
 add_subdirectory(engine)
 
 if(MQ_BUILD_TESTS)
@@ -55,4 +58,8 @@ if(MQ_BUILD_TOOLS AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/tools/CMakeLists.txt)
 endif()
 if(MQ_BUILD_BENCH AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/bench/CMakeLists.txt)
   add_subdirectory(bench)
+endif()
+if(MQ_BUILD_FUZZ)
+  enable_testing()
+  add_subdirectory(fuzz)
 endif()

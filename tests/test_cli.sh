@@ -71,14 +71,20 @@ run 0 info quad.tree
 last_json '"command":"info"' '"kind":"tree"' '"width":4' '"triangles":3' '"load_seconds":'
 
 echo "== trace (mesh and tree agree; hits exact)"
-for structure in bvh naive bbox; do
+for structure in bvh naive bbox kdtree; do
   run 0 trace quad.off --rays rays.bin -o hits_$structure.bin --structure $structure --threads 2
   last_json '"command":"trace"' '"count":3' '"seconds":' '"per_second":' '"threads":2' '"build_seconds":'
 done
 run 0 trace quad.tree --rays rays.bin -o hits_tree.bin
 last_json '"command":"trace"' '"count":3' '"load_seconds":'
 [ "$(stat -c %s hits_tree.bin)" -eq 48 ] || fail "HITS file is not 3 x 16 bytes"
-for s in bvh naive bbox; do cmp -s hits_tree.bin hits_$s.bin || fail "tree and $s mesh hits differ"; done
+for s in bvh naive bbox kdtree; do cmp -s hits_tree.bin hits_$s.bin || fail "tree and $s mesh hits differ"; done
+run 0 build quad.off -o quad_kd.tree --structure kdtree
+last_json '"command":"build"' '"structure":"kdtree"'
+run 0 info quad_kd.tree
+last_json '"kind":"tree"' '"structure":"kdtree"'
+run 0 trace quad_kd.tree --rays rays.bin -o hits_kdtree_file.bin
+cmp -s hits_tree.bin hits_kdtree_file.bin || fail "kdtree tree file hits differ"
 w="$(words hits_tree.bin)"
 set -- $w
 [ "$2" = 0 ] && [ "$6" = 1 ] && [ "${10}" = 4294967295 ] || fail "hit prims are '$2 $6 ${10}', expected '0 1 4294967295'"

@@ -8,6 +8,8 @@
 #   tools/run.sh bench-report  build + full bench run, regenerating bench/RESULTS.md and bench/ratios.png
 #   tools/run.sh sanitize  the test suite under AddressSanitizer + UBSan (build-asan/), and the concurrency
 #                          tests under ThreadSanitizer (build-tsan/)
+#   tools/run.sh fuzz      clang libFuzzer targets (tree-file loader, OFF reader) built with ASan + UBSan in
+#                          build-fuzz/, each run for MQ_FUZZ_SECONDS (default 20) over its checked-in seed corpus
 # Environment: MQ_BUILD_DIR (default build), MQ_JOBS (default: all cores), MQ_CMAKE_ARGS (extra cmake flags).
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -72,6 +74,17 @@ cmd_sanitize() {
   TSAN_OPTIONS=halt_on_error=1 "$tsan_dir/tests/meshquery_tests" --no-intro --minimal --test-case='*concurren*'
 }
 
+cmd_fuzz() {
+  local dir="${MQ_FUZZ_DIR:-$root/build-fuzz}"
+  cmd_deps
+  cmake -S "$root" -B "$dir" -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_COMPILER=clang++ -DMQ_BUILD_FUZZ=ON \
+    -DMQ_SANITIZE="address;undefined" -DMQ_BUILD_TESTS=OFF -DMQ_BUILD_TOOLS=OFF -DMQ_BUILD_BENCH=OFF \
+    -DMQ_FUZZ_SECONDS="${MQ_FUZZ_SECONDS:-20}" >/dev/null
+  cmake --build "$dir" -j "$jobs" --target tree_loader_fuzzer off_reader_fuzzer
+  log "running the fuzzers over their seed corpora"
+  ctest --test-dir "$dir" --output-on-failure -R '^fuzz_'
+}
+
 cmd_demo() {
   cmd_build
   mkdir -p "$root/out"
@@ -97,5 +110,6 @@ case "${1:-}" in
   bench) shift; cmd_bench "$@" ;;
   bench-report) shift; cmd_bench_report "$@" ;;
   sanitize) cmd_sanitize ;;
-  *) echo "usage: tools/run.sh deps|build|demo|test|bench|bench-report|sanitize" >&2; exit 2 ;;
+  fuzz) cmd_fuzz ;;
+  *) echo "usage: tools/run.sh deps|build|demo|test|bench|bench-report|sanitize|fuzz" >&2; exit 2 ;;
 esac

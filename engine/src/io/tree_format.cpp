@@ -6,9 +6,11 @@
 
 // xxHash used header-only. GCC 12 reports false -Warray-bounds / -Wuninitialized positives inside its inlined
 // AVX-512 code paths (instantiated in this file only), so those are silenced for this translation unit.
+#if defined(__GNUC__) && !defined(__clang__)
 #pragma GCC diagnostic ignored "-Warray-bounds"
 #pragma GCC diagnostic ignored "-Wuninitialized"
 #pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+#endif
 #define XXH_INLINE_ALL
 #include <xxhash.h>
 
@@ -20,6 +22,9 @@ const char* section_name(std::uint32_t kind) {
     case SectionKind::indices: return "indices";
     case SectionKind::bvh_nodes: return "bvh_nodes";
     case SectionKind::bvh_blocks: return "bvh_blocks";
+    case SectionKind::kd_nodes: return "kd_nodes";
+    case SectionKind::kd_prims: return "kd_prims";
+    case SectionKind::kd_bounds: return "kd_bounds";
   }
   return "unknown";
 }

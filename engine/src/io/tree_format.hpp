@@ -20,6 +20,9 @@ enum class SectionKind : std::uint32_t {
   indices = 2,     ///< uint32 (4 B) x 3 * triangle_count: the source mesh index triples
   bvh_nodes = 3,   ///< WideNode<W> (128 / 256 B): nodes[0] is the root
   bvh_blocks = 4,  ///< TriangleBlock<W> (160 / 320 B): leaf triangles, SoA
+  kd_nodes = 5,    ///< KdNode (8 B): depth-first, nodes[0] is the root
+  kd_prims = 6,    ///< uint32 (4 B): leaf triangle ids, leaf after leaf
+  kd_bounds = 7,   ///< Aabb (24 B) x 1: the KD-tree's root box
 };
 
 /// 32 bytes: one entry of the section table.
@@ -39,7 +42,7 @@ struct FileHeader {
   std::uint32_t header_bytes;      //  16  sizeof(FileHeader)
   std::uint32_t section_count;     //  20  used entries of sections[], <= max_sections
   std::uint8_t structure;          //  24  mq::Structure
-  std::uint8_t node_width;         //  25  BVH node width (4, 8), 0 when there are no nodes
+  std::uint8_t node_width;         //  25  BVH node width (4, 8); 0 for the other structures
   std::uint8_t block_width;        //  26  leaf triangle-block width, 0 when there are no blocks
   std::uint8_t reserved0;          //  27  0
   std::uint32_t reserved1;         //  28  0

@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "bvh/bvh_scene.hpp"
+#include "kdtree/kdtree_scene.hpp"
 #include "io/bvh_validation.hpp"
 #include "io/file_bytes.hpp"
 #include "io/tree_format.hpp"
@@ -112,6 +113,9 @@ std::uint32_t expected_element_bytes(std::uint32_t kind, std::uint8_t width) {
       return width == 4 ? sizeof(detail::WideNode<4>) : width == 8 ? sizeof(detail::WideNode<8>) : 0;
     case SectionKind::bvh_blocks:
       return width == 4 ? sizeof(detail::TriangleBlock<4>) : width == 8 ? sizeof(detail::TriangleBlock<8>) : 0;
+    case SectionKind::kd_nodes: return sizeof(detail::KdNode);
+    case SectionKind::kd_prims: return sizeof(std::uint32_t);
+    case SectionKind::kd_bounds: return sizeof(Aabb);
   }
   return 0;
 }
@@ -173,6 +177,36 @@ Scene make_bvh(std::span<const std::byte> bytes, const FileHeader& h, Mesh mesh,
   return Scene(std::make_shared<const detail::BvhScene<W>>(std::move(mesh), std::move(arrays)));
 }
 
+// KD-tree: KdTreeScene's constructor checks child indices, leaf ranges, prim ids and depth; here the root box must
+// also contain every finite triangle and every finite triangle must be referenced by some leaf.
+Scene make_kdtree(std::span<const std::byte> bytes, const FileHeader& h, Mesh mesh, std::shared_ptr<const void> owner,
+                  const Reader& r) {
+  if (h.section_count != 5) r.fail("kdtree tree file needs exactly 5 sections, has " + n2s(h.section_count));
+  const auto nodes = require_section<detail::KdNode>(bytes, h, SectionKind::kd_nodes, r);
+  const auto prims = require_section<std::uint32_t>(bytes, h, SectionKind::kd_prims, r);
+  const auto bounds = require_section<Aabb>(bytes, h, SectionKind::kd_bounds, r);
+  if (bounds.size() != 1) r.fail("section kd_bounds must hold exactly one box");
+  const Aabb box = bounds[0];
+  std::vector<std::uint8_t> referenced(mesh.triangle_count(), 0);
+  for (std::uint32_t p : prims)
+    if (p < referenced.size()) referenced[p] = 1;
+  for (std::size_t p = 0; p < mesh.triangle_count(); ++p) {
+    if (!mesh.is_finite_triangle(p)) continue;
+    if (!referenced[p]) r.fail("invalid KD-tree: finite triangle " + n2s(p) + " is in no leaf");
+    const Triangle t = mesh.triangle(p);
+    for (const Vec3& v : {t.v0, t.v1, t.v2})
+      if (!(box.lo.x <= v.x && box.lo.y <= v.y && box.lo.z <= v.z && v.x <= box.hi.x && v.y <= box.hi.y &&
+            v.z <= box.hi.z))
+        r.fail("invalid KD-tree: the root box does not contain triangle " + n2s(p));
+  }
+  detail::KdTreeArrays arrays{nodes, prims, box, std::move(owner), options_of(h), h.build_seconds};
+  try {
+    return Scene(std::make_shared<const detail::KdTreeScene>(std::move(mesh), std::move(arrays)));
+  } catch (const Error& e) {
+    r.fail(std::string("invalid KD-tree: ") + e.what());
+  }
+}
+
 Scene parse(const detail::FileBytes& file, const std::string& name) {
   const Reader r{name};
   const std::span<const std::byte> bytes = file.bytes;
@@ -193,9 +227,9 @@ Scene parse(const detail::FileBytes& file, const std::string& name) {
   if (tf::hash_triangles(mesh) != h.triangle_hash) r.fail("triangle hash mismatch");
 
   const Structure s = static_cast<Structure>(h.structure);
+  if (s == Structure::kdtree) return make_kdtree(bytes, h, std::move(mesh), file.owner, r);
   if (s != Structure::bvh) {
     if (h.section_count != 2) r.fail(std::string(to_string(s)) + " tree file with extra sections");
-    if (s == Structure::kdtree) r.fail("KD-tree files are not supported by this build");
     BuildOptions o = options_of(h);
     o.structure = s;
     return s == Structure::naive ? Scene(detail::make_naive_scene(std::move(mesh), o))
@@ -235,7 +269,9 @@ TreeFileInfo read_tree_info(const std::string& path) {
   info.triangles = h.triangle_count;
   info.vertices = h.vertex_count;
   for (std::uint32_t i = 0; i < h.section_count; ++i) {
-    if (h.sections[i].kind == static_cast<std::uint32_t>(SectionKind::bvh_nodes)) info.nodes = h.sections[i].count;
+    if (h.sections[i].kind == static_cast<std::uint32_t>(SectionKind::bvh_nodes) ||
+        h.sections[i].kind == static_cast<std::uint32_t>(SectionKind::kd_nodes))
+      info.nodes = h.sections[i].count;
     if (h.sections[i].kind == static_cast<std::uint32_t>(SectionKind::bvh_blocks)) info.blocks = h.sections[i].count;
   }
   info.file_bytes = h.file_bytes;

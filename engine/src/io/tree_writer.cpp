@@ -4,6 +4,7 @@
 #include <vector>
 
 #include "bvh/bvh_scene.hpp"
+#include "kdtree/kdtree_scene.hpp"
 #include "io/tree_format.hpp"
 #include "meshquery/io.hpp"
 
@@ -73,7 +74,15 @@ std::vector<std::byte> serialize_scene(const Scene& scene) {
       if (!add_bvh_sections<4>(scene, h, sections) && !add_bvh_sections<8>(scene, h, sections))
         throw Error("save_scene: BVH scene of unknown width");
       break;
-    case Structure::kdtree: throw Error("save_scene: KD-tree scenes cannot be saved yet (build a bvh tree)");
+    case Structure::kdtree: {
+      const auto& kd = dynamic_cast<const detail::KdTreeScene&>(scene.impl());
+      const detail::KdTreeArrays& a = kd.arrays();
+      fill_build_settings(h, a.options, a.build_seconds);
+      sections.push_back(section(SectionKind::kd_nodes, a.nodes));
+      sections.push_back(section(SectionKind::kd_prims, a.prim_indices));
+      sections.push_back(section(SectionKind::kd_bounds, std::span<const Aabb>(&a.bounds, 1)));
+      break;
+    }
   }
 
   std::uint64_t offset = tf::align_up(sizeof(FileHeader));

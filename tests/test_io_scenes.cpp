@@ -1,0 +1,94 @@
+// Tree files of real builds: every structure saves and loads (mmap and memory) to bitwise-identical arrays that
+// answer every ray, occlusion and closest-point query exactly as the built scene does.
+#include <doctest/doctest.h>
+
+#include <unistd.h>
+
+#include <cstring>
+#include <filesystem>
+
+#include "io/tree_format.hpp"
+#include "meshquery/meshquery.hpp"
+#include "support/scenes.hpp"
+#include "support/structures.hpp"
+
+namespace {
+
+namespace fs = std::filesystem;
+
+fs::path scratch(const std::string& name) {
+  const fs::path dir = fs::temp_directory_path() / ("mq_io_scenes_" + std::to_string(::getpid()));
+  fs::create_directories(dir);
+  return dir / name;
+}
+
+bool same_hit(const mq::Hit& a, const mq::Hit& b) { return std::memcmp(&a, &b, sizeof(a)) == 0; }
+bool same_closest(const mq::ClosestPoint& a, const mq::ClosestPoint& b) { return std::memcmp(&a, &b, sizeof(a)) == 0; }
+
+void check_same_answers(const mq::Scene& built, const mq::Scene& loaded, const std::string& what) {
+  const mq::Aabb box = mq::test::bounds(built.mesh()).is_empty() ? mq::Aabb{{-1, -1, -1}, {1, 1, 1}}
+                                                                : mq::test::bounds(built.mesh());
+  const std::vector<mq::Ray> rays = mq::test::random_rays(17, 300, box);
+  std::vector<mq::Hit> h_built(rays.size()), h_loaded(rays.size());
+  built.intersect(rays, h_built);
+  loaded.intersect(rays, h_loaded);
+  std::vector<std::uint8_t> o_built(rays.size()), o_loaded(rays.size());
+  built.occluded(rays, o_built);
+  loaded.occluded(rays, o_loaded);
+  for (std::size_t i = 0; i < rays.size(); ++i) {
+    CHECK_MESSAGE(same_hit(h_built[i], h_loaded[i]), what << ": ray " << i);
+    CHECK_MESSAGE(o_built[i] == o_loaded[i], what << ": occlusion ray " << i);
+  }
+  for (const mq::Vec3& p : mq::test::random_points(23, 100, box))
+    CHECK_MESSAGE(same_closest(built.closest_point(p), loaded.closest_point(p)), what << ": closest point");
+}
+
+}  // namespace
+
+TEST_CASE("io: every structure round-trips through a tree file and answers identically") {
+  const std::vector<mq::test::NamedMesh> meshes = mq::test::standard_meshes();
+  for (const mq::test::StructureConfig& config : mq::test::all_structures()) {
+    for (std::size_t m = 0; m < meshes.size(); m += 3) {  // a third of the standard set, all structures
+      const std::string what = config.name + " / " + meshes[m].name;
+      const mq::Scene built = mq::Scene::build(meshes[m].mesh, config.options);
+      const std::vector<std::byte> bytes = mq::serialize_scene(built);
+      const fs::path path = scratch(config.name + ".tree");
+      mq::save_scene(built, path.string());
+      for (mq::LoadMode mode : {mq::LoadMode::mmap, mq::LoadMode::memory}) {
+        const mq::Scene loaded = mq::load_scene(path.string(), mode);
+        REQUIRE_MESSAGE(loaded.structure() == built.structure(), what);
+        CHECK_MESSAGE(loaded.width() == built.width(), what);
+        CHECK_MESSAGE(mq::serialize_scene(loaded) == bytes, what << ": not bitwise identical");
+        const mq::SceneStats a = built.stats(), b = loaded.stats();
+        CHECK_MESSAGE((a.nodes == b.nodes && a.leaves == b.leaves && a.depth == b.depth && a.bytes == b.bytes), what);
+        check_same_answers(built, loaded, what);
+      }
+    }
+  }
+}
+
+TEST_CASE("io: built trees truncated at every byte offset are rejected (bvh8, kdtree)") {
+  const mq::Mesh mesh = mq::test::sphere(4, 6);
+  for (mq::Structure s : {mq::Structure::bvh, mq::Structure::kdtree}) {
+    const std::vector<std::byte> full = mq::serialize_scene(mq::Scene::build(mesh, mq::BuildOptions{.structure = s}));
+    REQUIRE(full.size() < 16384);
+    for (std::size_t n = 0; n < full.size(); ++n)
+      CHECK_THROWS_AS((void)mq::load_scene_from_memory(std::span(full.data(), n)), mq::Error);
+  }
+}
+
+TEST_CASE("io: a KD-tree file with a root box that misses a triangle is rejected") {
+  namespace tf = mq::detail::tree_file;
+  std::vector<std::byte> b =
+      mq::serialize_scene(mq::Scene::build(mq::test::random_soup(4, 100), mq::BuildOptions{.structure = mq::Structure::kdtree}));
+  tf::FileHeader h;
+  std::memcpy(&h, b.data(), sizeof(h));
+  REQUIRE(h.sections[4].kind == static_cast<std::uint32_t>(tf::SectionKind::kd_bounds));
+  auto* box = reinterpret_cast<mq::Aabb*>(b.data() + h.sections[4].offset);
+  box->hi.x -= 0.5f;
+  h.sections[4].checksum = tf::checksum(box, sizeof(mq::Aabb));
+  h.header_checksum = 0;
+  h.header_checksum = tf::checksum(&h, sizeof(h));
+  std::memcpy(b.data(), &h, sizeof(h));
+  CHECK_THROWS_WITH_AS((void)mq::load_scene_from_memory(b), doctest::Contains("root box"), mq::Error);
+}
