@@ -1,24 +1,159 @@
-// PLACEHOLDER (ray-kernels issue): SIMD single-ray, packet and batch kernels.
+// BvhScene<W> ray queries: single rays (ray_single.hpp) and TBB-parallel batches choosing single-ray or packet
+// kernels (ray_packet.hpp). Every kernel returns, ray by ray, bitwise the answer of intersect_reference.
+#include <algorithm>
+#include <cmath>
+
+#include "build/executor.hpp"
 #include "bvh/bvh_scene.hpp"
+#include "query/ray_packet.hpp"
+#include "query/ray_single.hpp"
 
 namespace mq::detail {
+namespace {
+
+/// Closest hit of one ray with the single-ray kernel; false when the tree is too deep for its stack.
 template <int W>
-Hit BvhScene<W>::intersect(const Ray& ray) const { return intersect_reference(ray); }
-template <int W>
-bool BvhScene<W>::occluded(const Ray& ray) const { return occluded_reference(ray); }
-template <int W>
-void BvhScene<W>::intersect(std::span<const Ray> rays, std::span<Hit> hits, const QueryOptions& o) const {
-  SceneImpl::intersect(rays, hits, o);
+bool closest1(const BvhArrays<W>& bvh, const Ray& ray, Hit& hit) {
+  hit = Hit{};
+  const WatertightRay w = make_watertight_ray(ray);  // validity checked once, before any traversal
+  if (!w.valid || bvh.nodes.empty()) return true;
+  const NodeRay n = make_node_ray<W>(ray);
+  const NodeRayV<W> nv(n);
+  const WatertightRayV<W> wv(w);
+  return n.robust ? trace1<W, false, true>(bvh, nv, wv, ChildRef::make_inner(0), hit)
+                  : trace1<W, false, false>(bvh, nv, wv, ChildRef::make_inner(0), hit);
 }
+
+/// Any hit of one ray; false when the tree is too deep for its stack.
 template <int W>
-void BvhScene<W>::occluded(std::span<const Ray> rays, std::span<std::uint8_t> out, const QueryOptions& o) const {
-  SceneImpl::occluded(rays, out, o);
+bool any1(const BvhArrays<W>& bvh, const Ray& ray, bool& occluded) {
+  occluded = false;
+  const WatertightRay w = make_watertight_ray(ray);
+  if (!w.valid || bvh.nodes.empty()) return true;
+  const NodeRay n = make_node_ray<W>(ray);
+  const NodeRayV<W> nv(n);
+  const WatertightRayV<W> wv(w);
+  Hit hit;
+  const bool complete = n.robust ? trace1<W, true, true>(bvh, nv, wv, ChildRef::make_inner(0), hit)
+                                 : trace1<W, true, false>(bvh, nv, wv, ChildRef::make_inner(0), hit);
+  occluded = hit.is_hit();
+  return complete;
 }
-#define MQ_INSTANTIATE(W)                                                                                  \
-  template Hit BvhScene<W>::intersect(const Ray&) const;                                                   \
-  template bool BvhScene<W>::occluded(const Ray&) const;                                                   \
-  template void BvhScene<W>::intersect(std::span<const Ray>, std::span<Hit>, const QueryOptions&) const;   \
-  template void BvhScene<W>::occluded(std::span<const Ray>, std::span<std::uint8_t>, const QueryOptions&) const;
-MQ_INSTANTIATE(4)
-MQ_INSTANTIATE(8)
+
+/// The packet size a batch runs with (1 = single-ray kernel). Automatic: packets of 16 when a sample of the
+/// batch looks coherent (batch_looks_coherent), else single rays.
+std::size_t packet_size(Kernel k, std::span<const Ray> rays) {
+  if (k == Kernel::automatic) k = batch_looks_coherent(rays) ? Kernel::packet16 : Kernel::single;
+  return k == Kernel::packet16 ? 16 : k == Kernel::packet8 ? 8 : 1;
+}
+
+/// Closest hits of rays[0, n <= P) as one packet, falling back to single rays if the tree is too deep.
+template <int W, int P>
+void closest_packet(const BvhScene<W>& scene, std::span<const Ray> rays, Hit* hits) {
+  Hit tmp[P];
+  if (trace_packet<W, P, false>(scene.arrays(), rays, tmp)) {
+    std::copy_n(tmp, rays.size(), hits);
+  } else {
+    for (std::size_t i = 0; i < rays.size(); ++i) hits[i] = scene.intersect(rays[i]);
+  }
+}
+
+/// Occlusion of rays[0, n <= P) as one packet, falling back to single rays if the tree is too deep.
+template <int W, int P>
+void occluded_packet(const BvhScene<W>& scene, std::span<const Ray> rays, std::uint8_t* out) {
+  Hit tmp[P];
+  if (trace_packet<W, P, true>(scene.arrays(), rays, tmp)) {
+    for (std::size_t i = 0; i < rays.size(); ++i) out[i] = tmp[i].is_hit() ? 1 : 0;
+  } else {
+    for (std::size_t i = 0; i < rays.size(); ++i) out[i] = scene.occluded(rays[i]) ? 1 : 0;
+  }
+}
+
+}  // namespace
+
+bool batch_looks_coherent(std::span<const Ray> rays) {
+  constexpr std::size_t group = 16, samples = 64;
+  const std::size_t groups = rays.size() / group;
+  if (groups == 0) return false;
+  const std::size_t step = std::max<std::size_t>(1, groups / samples);
+  std::size_t inspected = 0, coherent = 0;
+  for (std::size_t g = 0; g < groups && inspected < samples; g += step, ++inspected) {
+    const Ray* r = rays.data() + g * group;
+    const float len0 = length(r[0].direction);
+    bool ok = std::isfinite(len0) && len0 > 0.0f;
+    for (std::size_t i = 1; ok && i < group; ++i) {
+      // Same origin (up to 1e-4 of its magnitude) and directions within about 6 degrees of the first one.
+      const Vec3 dd = r[i].origin - r[0].origin;
+      const float scale = 1e-4f * (1.0f + std::fabs(r[0].origin.x) + std::fabs(r[0].origin.y) + std::fabs(r[0].origin.z));
+      const float len = length(r[i].direction);
+      ok = dot(dd, dd) <= scale * scale && dot(r[i].direction, r[0].direction) >= 0.995f * len * len0;
+    }
+    coherent += ok ? 1 : 0;
+  }
+  return 2 * coherent >= inspected;
+}
+
+template <int W>
+Hit BvhScene<W>::intersect(const Ray& ray) const {
+  Hit hit;
+  if (!closest1<W>(arrays_, ray, hit)) return intersect_reference(ray);
+  return hit;
+}
+
+template <int W>
+bool BvhScene<W>::occluded(const Ray& ray) const {
+  bool occ = false;
+  if (!any1<W>(arrays_, ray, occ)) return occluded_reference(ray);
+  return occ;
+}
+
+template <int W>
+void BvhScene<W>::intersect(std::span<const Ray> rays, std::span<Hit> hits, const QueryOptions& options) const {
+  const std::size_t P = packet_size(options.kernel, rays);
+  const std::size_t groups = (rays.size() + P - 1) / P;
+  with_threads(options.threads, [&] {
+    parallel_for(groups, std::max<std::size_t>(1, 256 / P), [&](std::size_t begin, std::size_t end) {
+      for (std::size_t g = begin; g < end; ++g) {
+        const std::size_t first = g * P, count = std::min(P, rays.size() - first);
+        if (P == 1) {
+          hits[first] = intersect(rays[first]);
+        } else if (P == 8) {
+          closest_packet<W, 8>(*this, rays.subspan(first, count), hits.data() + first);
+        } else {
+          closest_packet<W, 16>(*this, rays.subspan(first, count), hits.data() + first);
+        }
+      }
+    });
+  });
+}
+
+template <int W>
+void BvhScene<W>::occluded(std::span<const Ray> rays, std::span<std::uint8_t> out, const QueryOptions& options) const {
+  const std::size_t P = packet_size(options.kernel, rays);
+  const std::size_t groups = (rays.size() + P - 1) / P;
+  with_threads(options.threads, [&] {
+    parallel_for(groups, std::max<std::size_t>(1, 256 / P), [&](std::size_t begin, std::size_t end) {
+      for (std::size_t g = begin; g < end; ++g) {
+        const std::size_t first = g * P, count = std::min(P, rays.size() - first);
+        if (P == 1) {
+          out[first] = occluded(rays[first]) ? 1 : 0;
+        } else if (P == 8) {
+          occluded_packet<W, 8>(*this, rays.subspan(first, count), out.data() + first);
+        } else {
+          occluded_packet<W, 16>(*this, rays.subspan(first, count), out.data() + first);
+        }
+      }
+    });
+  });
+}
+
+template Hit BvhScene<4>::intersect(const Ray&) const;
+template bool BvhScene<4>::occluded(const Ray&) const;
+template void BvhScene<4>::intersect(std::span<const Ray>, std::span<Hit>, const QueryOptions&) const;
+template void BvhScene<4>::occluded(std::span<const Ray>, std::span<std::uint8_t>, const QueryOptions&) const;
+template Hit BvhScene<8>::intersect(const Ray&) const;
+template bool BvhScene<8>::occluded(const Ray&) const;
+template void BvhScene<8>::intersect(std::span<const Ray>, std::span<Hit>, const QueryOptions&) const;
+template void BvhScene<8>::occluded(std::span<const Ray>, std::span<std::uint8_t>, const QueryOptions&) const;
+
 }  // namespace mq::detail

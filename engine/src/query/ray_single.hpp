@@ -1,0 +1,134 @@
+#pragma once
+// Single-ray SIMD traversal of a W-wide BVH: closest hit and any hit.
+//
+// Each step tests all W children of a node at once (ray_node_test.hpp). Closest hit: the children hit are ordered
+// by entry distance and pushed far to near with that distance, so a popped entry farther than the current hit is
+// skipped (Embree kernels/bvh/bvh_traverser1.h; pbrt-v4 BVHAggregate::Intersect is the scalar shape). Fast paths:
+// no child hit (pop) and exactly one (descend, no push). Any hit: no sorting, exit at the first hit.
+// Leaves are intersected W triangles at a time (watertight_simd.hpp).
+//
+// Ties: a hit replaces the current one when t is smaller, or equal with a smaller prim id -- the naive baseline's
+// rule -- so the answer does not depend on the traversal order. Culling is therefore strict (entries at exactly
+// the current t are still visited).
+#include <algorithm>
+#include <cstdint>
+
+#include "bvh/bvh_scene.hpp"
+#include "query/ray_node_test.hpp"
+#include "query/watertight_simd.hpp"
+
+namespace mq::detail {
+
+/// One traversal stack entry: a child reference and its entry distance. 8 bytes.
+struct StackEntry {
+  std::uint32_t ref;
+  float t;
+};
+
+/// Stack capacity of the single-ray kernels: a node pushes at most W - 1 entries, so this covers trees of depth
+/// 128 (the builder bounds depth by 64 + log2(n)). A deeper tree (e.g. a crafted file) is detected before any
+/// push could overflow, and the ray is answered by the scalar reference instead.
+template <int W>
+inline constexpr int stack_capacity = 128 * (W - 1) + W;
+
+namespace single_detail {
+
+/// Sorts stack[begin, end) so the nearest entry ends on top (descending t). Insertion sort: n <= W <= 8.
+inline void sort_far_to_near(StackEntry* first, StackEntry* last) {
+  for (StackEntry* i = first + 1; i < last; ++i) {
+    const StackEntry e = *i;
+    StackEntry* j = i;
+    for (; j > first && (j - 1)->t < e.t; --j) *j = *(j - 1);
+    *j = e;
+  }
+}
+
+/// Closest hit among the lanes in h.mask, merged into `best` by the tie rule.
+template <int W>
+inline void merge_block_hits(const BlockHits<W>& h, const TriangleBlock<W>& block, Hit& best) {
+  alignas(64) float ts[W];
+  simd::store<W>(ts, h.t);
+  for (std::uint32_t m = h.mask; m; m = simd::clear_first(m)) {
+    const int i = simd::first_bit(m);
+    const float t = ts[i];
+    const std::uint32_t prim = block.prim[i];
+    if (t < best.t || (t == best.t && prim < best.prim)) {
+      best.t = t;
+      best.prim = prim;
+      best.u = simd::lane<W>(h.u, i);
+      best.v = simd::lane<W>(h.v, i);
+    }
+  }
+}
+
+}  // namespace single_detail
+
+/// Traces one valid ray (ray_is_valid, make_watertight_ray(...).valid) through the subtree `start` (node 0 for
+/// the whole tree), merging its hits into `best` (pass a miss to start fresh). Returns false when the stack would
+/// have overflowed (then `best` is incomplete). AnyHit: stops at the first hit, setting best.prim to its id (t,
+/// u, v then mean nothing).
+template <int W, bool AnyHit, bool Robust>
+bool trace1(const BvhArrays<W>& bvh, const NodeRayV<W>& nr, const WatertightRayV<W>& tr, std::uint32_t start,
+            Hit& best) {
+  using namespace simd;
+  const WideNode<W>* nodes = bvh.nodes.data();
+  const TriangleBlock<W>* blocks = bvh.blocks.data();
+
+  StackEntry stack[stack_capacity<W>];
+  int sp = 0;
+  std::uint32_t cur = start;
+  float tfar = AnyHit ? nr.s->tmax : std::min(nr.s->tmax, best.t);  // closest hit so far (inclusive bound)
+  for (;;) {
+    if (ChildRef::is_inner(cur)) {
+      const WideNode<W>& node = nodes[ChildRef::node_index(cur)];
+      vfloat<W> tnear;
+      std::uint32_t mask = intersect_node<W, Robust>(node, nr, tfar, tnear);
+      if (mask != 0) {
+        const int first = first_bit(mask);
+        mask = clear_first(mask);
+        if (mask == 0) {  // one child: descend without touching the stack
+          cur = node.child[first];
+          continue;
+        }
+        if (sp + W > stack_capacity<W>) return false;
+        alignas(64) float tn[W];
+        store<W>(tn, tnear);
+        StackEntry* base = stack + sp;
+        stack[sp++] = {node.child[first], tn[first]};
+        for (; mask; mask = clear_first(mask)) {
+          const int i = first_bit(mask);
+          stack[sp++] = {node.child[i], tn[i]};
+        }
+        if constexpr (!AnyHit) single_detail::sort_far_to_near(base, stack + sp);
+        cur = stack[--sp].ref;
+        continue;
+      }
+    } else {
+      // Leaf: its triangle blocks, W triangles at a time.
+      const std::uint32_t first = ChildRef::first_block(cur), count = ChildRef::block_count(cur);
+      for (std::uint32_t b = first; b < first + count; ++b) {
+        const BlockHits<W> h = intersect_block<W, AnyHit>(tr, blocks[b], tfar);
+        if (h.mask == 0) continue;
+        if constexpr (AnyHit) {
+          const int i = first_bit(h.mask);
+          best.prim = blocks[b].prim[i];
+          return true;
+        } else {
+          single_detail::merge_block_hits<W>(h, blocks[b], best);
+          tfar = best.t;
+        }
+      }
+    }
+    // Pop the nearest entry that may still hold a closer (or tied) hit.
+    for (;;) {
+      if (sp == 0) return true;
+      const StackEntry e = stack[--sp];
+      if (AnyHit || e.t <= tfar) {
+        cur = e.ref;
+        break;
+      }
+    }
+  }
+}
+
+}  // namespace mq::detail

@@ -1,0 +1,250 @@
+// The BVH ray kernels (engine/src/query/ray_*): single-ray closest/any hit, packets of 8 and 16, TBB batches.
+// Every kernel, for W = 4 and 8, is compared ray by ray (bitwise t, u, v and prim) with a brute-force loop over
+// the scalar watertight test, with BvhScene::intersect_reference and with the naive scene.
+#include <doctest/doctest.h>
+
+#include <bit>
+#include <cmath>
+#include <cstring>
+#include <limits>
+#include <vector>
+
+#include "bvh/bvh_scene.hpp"
+#include "math/watertight.hpp"
+#include "support/scenes.hpp"
+
+using namespace mq;
+
+namespace {
+
+template <int N>
+struct Width {
+  static constexpr int W = N;
+};
+
+/// Brute force: the scalar watertight test on every triangle; the smallest t wins, then the smallest prim id.
+Hit brute_force(const Mesh& mesh, const Ray& ray) {
+  Hit best;
+  const detail::WatertightRay w = detail::make_watertight_ray(ray);
+  if (!w.valid) return best;
+  for (std::size_t p = 0; p < mesh.triangle_count(); ++p) {
+    if (!mesh.is_finite_triangle(p)) continue;
+    const Triangle tri = mesh.triangle(p);
+    detail::TriangleHitT h;
+    if (!detail::intersect_watertight(w, tri.v0, tri.v1, tri.v2, w.tmax, h)) continue;
+    if (h.t < best.t || (h.t == best.t && p < best.prim)) best = {h.t, static_cast<std::uint32_t>(p), h.u, h.v};
+  }
+  return best;
+}
+
+bool same_bits(float a, float b) { return std::bit_cast<std::uint32_t>(a) == std::bit_cast<std::uint32_t>(b); }
+
+/// Bitwise equality of two hits (a miss equals a miss).
+bool same_hit(const Hit& a, const Hit& b) {
+  if (a.prim != b.prim) return false;
+  if (a.prim == invalid_prim) return a.t == inf && b.t == inf;
+  return same_bits(a.t, b.t) && same_bits(a.u, b.u) && same_bits(a.v, b.v);
+}
+
+template <int W>
+Scene build_bvh(const Mesh& mesh) {
+  BuildOptions o;
+  o.structure = Structure::bvh;
+  o.width = W;
+  return Scene::build(mesh, o);
+}
+
+template <int W>
+const detail::BvhScene<W>& bvh_of(const Scene& s) {
+  return dynamic_cast<const detail::BvhScene<W>&>(s.impl());
+}
+
+struct Expect {
+  bool all_hit = false;  ///< every ray must hit (rays from inside a closed mesh)
+};
+
+/// Checks every kernel against the brute-force answers, ray by ray. Returns the brute-force hits.
+template <int W>
+std::vector<Hit> check_all_kernels(const Scene& scene, const std::vector<Ray>& rays, Expect expect = {}) {
+  const auto& bvh = bvh_of<W>(scene);
+  std::vector<Hit> ref(rays.size());
+  for (std::size_t i = 0; i < rays.size(); ++i) ref[i] = brute_force(scene.mesh(), rays[i]);
+
+  auto report = [&](const char* kernel, std::size_t i, const Hit& got) {
+    const Ray& r = rays[i];
+    INFO(kernel << " ray " << i << " o=(" << r.origin.x << "," << r.origin.y << "," << r.origin.z << ") d=("
+                << r.direction.x << "," << r.direction.y << "," << r.direction.z << ") [" << r.tmin << ","
+                << r.tmax << "] expected prim " << ref[i].prim << " t " << ref[i].t << " got prim " << got.prim
+                << " t " << got.t);
+    CHECK(same_hit(got, ref[i]));
+  };
+
+  std::size_t misses = 0;
+  int failures = 0;
+  for (std::size_t i = 0; i < rays.size(); ++i) {
+    if (!ref[i].is_hit()) ++misses;
+    const Hit h = bvh.intersect(rays[i]);
+    if (!same_hit(h, ref[i]) && failures++ < 5) report("single", i, h);
+    const Hit hr = bvh.intersect_reference(rays[i]);
+    if (!same_hit(hr, ref[i]) && failures++ < 5) report("intersect_reference", i, hr);
+    if (bvh.occluded(rays[i]) != ref[i].is_hit() && failures++ < 5) report("occluded single", i, h);
+  }
+  if (expect.all_hit) CHECK(misses == 0);
+
+  for (Kernel k : {Kernel::single, Kernel::packet8, Kernel::packet16, Kernel::automatic}) {
+    for (int threads : {1, 2}) {
+      std::vector<Hit> hits(rays.size());
+      std::vector<std::uint8_t> occ(rays.size(), 7);
+      const QueryOptions q{k, threads};
+      scene.intersect(rays, hits, q);
+      scene.occluded(rays, occ, q);
+      for (std::size_t i = 0; i < rays.size(); ++i) {
+        if (!same_hit(hits[i], ref[i]) && failures++ < 5) report(to_string(k), i, hits[i]);
+        if (occ[i] != (ref[i].is_hit() ? 1 : 0) && failures++ < 5) report("occluded batch", i, hits[i]);
+      }
+    }
+  }
+  CHECK(failures == 0);
+  return ref;
+}
+
+/// Rays from `inside` aimed exactly at every vertex and at points on every edge of `mesh`.
+std::vector<Ray> aimed_rays(const Mesh& mesh, Vec3 inside) {
+  std::vector<Ray> rays;
+  for (const Vec3& p : mesh.positions()) rays.push_back({inside, p - inside});
+  for (std::size_t t = 0; t < mesh.triangle_count(); ++t) {
+    const Triangle tri = mesh.triangle(t);
+    const Vec3 c[3] = {tri.v0, tri.v1, tri.v2};
+    for (int e = 0; e < 3; ++e)
+      for (float s : {0.5f, 0.25f, 1.0f / 3.0f}) rays.push_back({inside, c[e] + (c[(e + 1) % 3] - c[e]) * s - inside});
+  }
+  return rays;
+}
+
+}  // namespace
+
+TEST_CASE_TEMPLATE("ray kernels: random and camera rays on random soups", T, Width<4>, Width<8>) {
+  for (std::uint64_t seed : {1u, 2u, 3u}) {
+    const Mesh mesh = test::random_soup(seed, 1500 * seed);
+    const Scene scene = build_bvh<T::W>(mesh);
+    const Aabb box = test::bounds(mesh);
+    check_all_kernels<T::W>(scene, test::random_rays(seed, 1500, box));
+    check_all_kernels<T::W>(scene, test::camera_rays(box, 48, 32));
+  }
+}
+
+TEST_CASE_TEMPLATE("ray kernels: closed spheres, rays at vertices and edges never slip through", T, Width<4>, Width<8>) {
+  struct Case {
+    float radius;
+    Vec3 center;
+  };
+  const Case cases[] = {{1.0f, {}},        {1e-3f, {}},
+                        {1e3f, {}},        {1.0f, {1e5f, 1e5f, 1e5f}},
+                        {10.0f, {148376.0f, 1234.0f, -223423.0f}}};
+  for (const Case& c : cases) {
+    CAPTURE(c.radius);
+    CAPTURE(c.center.x);
+    const Mesh mesh = test::sphere(12, 20, c.radius, c.center, 0.1f, 7);
+    const Scene scene = build_bvh<T::W>(mesh);
+    check_all_kernels<T::W>(scene, aimed_rays(mesh, c.center), {.all_hit = true});
+    // Random directions from the centre and from random inside points.
+    test::Rng rng(11);
+    std::vector<Ray> rays;
+    for (int i = 0; i < 600; ++i) {
+      const Vec3 o = c.center + rng.direction() * (0.3f * c.radius * static_cast<float>(rng.uniform()));
+      rays.push_back({i % 2 ? c.center : o, rng.direction()});
+    }
+    check_all_kernels<T::W>(scene, rays, {.all_hit = true});
+  }
+}
+
+TEST_CASE_TEMPLATE("ray kernels: axis-parallel rays through grid vertices and edges", T, Width<4>, Width<8>) {
+  // Vertices at integer coordinates: rays with zero direction components pass exactly through vertices, edges
+  // and box planes (the robust box-test form).
+  const Mesh mesh = test::grid(8, 8, 8.0f);
+  const Scene scene = build_bvh<T::W>(mesh);
+  std::vector<Ray> rays;
+  for (int y = 0; y <= 16; ++y)
+    for (int x = 0; x <= 16; ++x) {
+      const Vec3 o{0.5f * static_cast<float>(x), 0.5f * static_cast<float>(y), 1.0f};
+      rays.push_back({o, {0.0f, 0.0f, -1.0f}});
+      rays.push_back({o, {0.0f, 0.0f, -2.5f}, 0.0f, 0.3f});  // the plane is at t = 0.4 > tmax: misses
+      rays.push_back({{o.x, o.y, 0.0f}, {1.0f, 0.0f, 0.0f}});  // in the plane: coplanar, never hits
+    }
+  const std::vector<Hit> ref = check_all_kernels<T::W>(scene, rays);
+  int interior_hits = 0, interior = 0;
+  for (std::size_t i = 0; i < rays.size(); i += 3) {
+    const Vec3 o = rays[i].origin;
+    if (o.x > 0 && o.x < 8 && o.y > 0 && o.y < 8) {
+      ++interior;
+      interior_hits += ref[i].is_hit() ? 1 : 0;
+    }
+  }
+  CHECK(interior_hits == interior);
+}
+
+TEST_CASE_TEMPLATE("ray kernels: hits exactly at tmin and tmax, rays starting on the surface", T, Width<4>, Width<8>) {
+  const Mesh mesh = test::sphere(16, 24, 1.0f, {}, 0.05f, 3);
+  const Scene scene = build_bvh<T::W>(mesh);
+  const std::vector<Ray> base = test::camera_rays(test::bounds(mesh), 32, 24);
+  std::vector<Hit> first(base.size());
+  scene.intersect(base, first, {Kernel::single, 1});
+  std::vector<Ray> rays;
+  for (std::size_t i = 0; i < base.size(); ++i) {
+    if (!first[i].is_hit()) continue;
+    Ray r = base[i];
+    r.tmax = first[i].t;  // inclusive: still hits at t
+    rays.push_back(r);
+    r.tmin = first[i].t;  // tmin == tmax == t
+    rays.push_back(r);
+    r.tmax = std::nextafter(first[i].t, -inf);  // tmin > tmax: never hits
+    rays.push_back(r);
+    Ray s{r.origin + r.direction * first[i].t, r.direction};  // starting on (near) the surface
+    rays.push_back(s);
+  }
+  const std::vector<Hit> ref = check_all_kernels<T::W>(scene, rays);
+  for (std::size_t i = 0; i < rays.size(); i += 4) {
+    CHECK(ref[i].is_hit());
+    CHECK(ref[i + 1].is_hit());
+    CHECK(!ref[i + 2].is_hit());
+    CHECK(ref[i].t == rays[i].tmax);
+  }
+}
+
+TEST_CASE_TEMPLATE("ray kernels: invalid rays miss, also mixed into packets", T, Width<4>, Width<8>) {
+  const Mesh mesh = test::sphere(10, 16, 1.0f);
+  const Scene scene = build_bvh<T::W>(mesh);
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  std::vector<Ray> rays = test::camera_rays(test::bounds(mesh), 16, 16);
+  const std::vector<Ray> good = rays;
+  for (std::size_t i = 0; i < rays.size(); i += 3) {
+    Ray& r = rays[i];
+    switch ((i / 3) % 9) {
+      case 0: r.origin.x = nan; break;
+      case 1: r.direction.y = nan; break;
+      case 2: r.origin.z = inf; break;
+      case 3: r.direction.x = -inf; break;
+      case 4: r.direction = {0.0f, 0.0f, 0.0f}; break;
+      case 5: r.tmin = nan; break;
+      case 6: r.tmax = nan; break;
+      case 7: r.tmin = 2.0f, r.tmax = 1.0f; break;
+      case 8: r.direction = r.direction * 1e-30f; break;  // tiny but valid
+    }
+  }
+  // Axis-parallel and denormal-component directions (robust box form) inside coherent packets.
+  for (std::size_t i = 1; i < rays.size(); i += 7) rays[i].direction.x = (i % 2) ? 0.0f : 1e-41f;
+  const std::vector<Hit> ref = check_all_kernels<T::W>(scene, rays);
+  for (std::size_t i = 0; i < rays.size(); i += 3)
+    if ((i / 3) % 9 != 8) CHECK(!ref[i].is_hit());
+}
+
+TEST_CASE_TEMPLATE("ray kernels: tiny scenes and coincident triangles", T, Width<4>, Width<8>) {
+  const Aabb unit{{0, 0, 0}, {1, 1, 1}};
+  for (std::size_t n : {0u, 1u, 3u, 7u, 200u}) {
+    const Mesh mesh = n == 200 ? test::duplicates(n) : test::random_soup(5, n, 1.0f, {}, 0.5f);
+    const Scene scene = build_bvh<T::W>(mesh);
+    const Aabb box = n ? test::bounds(mesh) : unit;
+    check_all_kernels<T::W>(scene, test::random_rays(9, 300, box));
+    check_all_kernels<T::W>(scene, test::camera_rays(box, 16, 16));
+  }
+}
