@@ -55,8 +55,8 @@ inline void merge_block_hits(const BlockHits<W>& h, const TriangleBlock<W>& bloc
     if (t < best.t || (t == best.t && prim < best.prim)) {
       best.t = t;
       best.prim = prim;
-      best.u = simd::lane<W>(h.u, i);
-      best.v = simd::lane<W>(h.v, i);
+      best.u = h.u(i);
+      best.v = h.v(i);
     }
   }
 }

@@ -38,11 +38,16 @@ struct WatertightRayV {
         s(&w) {}
 };
 
-/// The hits of one ray on one block: bit i of `mask` set <=> lane i is hit at t[i] (u, v likewise).
+/// The hits of one ray on one block: bit i of `mask` set <=> lane i is hit at t[i], with barycentrics
+/// u = u_num[i] / den[i], v = v_num[i] / den[i] (the divisions are left to the one lane that wins; lanes decided
+/// by the scalar fallback carry their final u, v over den = 1).
 template <int W>
 struct BlockHits {
   std::uint32_t mask = 0;
-  simd::vfloat<W> t, u, v;
+  simd::vfloat<W> t, u_num, v_num, den;
+
+  float u(int i) const { return simd::lane<W>(u_num, i) / simd::lane<W>(den, i); }
+  float v(int i) const { return simd::lane<W>(v_num, i) / simd::lane<W>(den, i); }
 };
 
 namespace watertight_detail {
@@ -93,30 +98,33 @@ inline BlockHits<W> intersect_block(const WatertightRayV<W>& r, const TriangleBl
   const vf zero(0.0f);
   const vmask<W> any_neg = (U < zero) | (V < zero) | (Wt < zero);
   const vmask<W> any_pos = (U > zero) | (V > zero) | (Wt > zero);
+  const vmask<W> same_sign = certain & ~(any_neg & any_pos);
+  std::uint32_t redo = movemask<W>(valid) & ~movemask<W>(certain);
+  BlockHits<W> out;
+  if ((movemask<W>(same_sign) | redo) == 0) return out;  // the common case: the ray passes beside all W
+
   const vf det = U + V + Wt;
   const vf T = r.sz * (U * az + V * bz + Wt * cz);
   const vf t = T / det;
-  const vmask<W> inside = ~(any_neg & any_pos) & (det != zero) & (t >= r.tmin) & (t <= vf(tmax));
-
-  BlockHits<W> out;
-  out.mask = movemask<W>(certain & inside);
-  std::uint32_t redo = movemask<W>(valid) & ~movemask<W>(certain);
+  out.mask = movemask<W>(same_sign & (det != zero) & (t >= r.tmin) & (t <= vf(tmax)));
   if constexpr (AnyHit) {
     if (out.mask) return out;
   } else {
     out.t = t;
-    out.u = V / det;
-    out.v = Wt / det;
+    out.u_num = V;
+    out.v_num = Wt;
+    out.den = det;
   }
   if (redo == 0) return out;
 
   // Rare: the ray passes within rounding error of an edge or vertex of these lanes; the scalar reference
   // decides them (in double). Writing lanes back through memory is fine at this frequency.
-  alignas(64) float ts[W], us[W], vs[W];
+  alignas(64) float ts[W], us[W], vs[W], ds[W];
   if constexpr (!AnyHit) {
     store<W>(ts, out.t);
-    store<W>(us, out.u);
-    store<W>(vs, out.v);
+    store<W>(us, out.u_num);
+    store<W>(vs, out.v_num);
+    store<W>(ds, out.den);
   }
   for (; redo; redo = clear_first(redo)) {
     const int i = first_bit(redo);
@@ -130,12 +138,14 @@ inline BlockHits<W> intersect_block(const WatertightRayV<W>& r, const TriangleBl
       ts[i] = h.t;
       us[i] = h.u;
       vs[i] = h.v;
+      ds[i] = 1.0f;
     }
   }
   if constexpr (!AnyHit) {
     out.t = load<W>(ts);
-    out.u = load<W>(us);
-    out.v = load<W>(vs);
+    out.u_num = load<W>(us);
+    out.v_num = load<W>(vs);
+    out.den = load<W>(ds);
   }
   return out;
 }
