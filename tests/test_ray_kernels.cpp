@@ -219,7 +219,7 @@ TEST_CASE_TEMPLATE("ray kernels: invalid rays miss, also mixed into packets", T,
   const std::vector<Ray> good = rays;
   for (std::size_t i = 0; i < rays.size(); i += 3) {
     Ray& r = rays[i];
-    switch ((i / 3) % 9) {
+    switch ((i / 3) % 10) {
       case 0: r.origin.x = nan; break;
       case 1: r.direction.y = nan; break;
       case 2: r.origin.z = inf; break;
@@ -229,13 +229,14 @@ TEST_CASE_TEMPLATE("ray kernels: invalid rays miss, also mixed into packets", T,
       case 6: r.tmax = nan; break;
       case 7: r.tmin = 2.0f, r.tmax = 1.0f; break;
       case 8: r.direction = r.direction * 1e-30f; break;  // tiny but valid
+      case 9: r.direction = r.direction * 1e-39f; break;  // 1/d overflows: counts as a zero direction
     }
   }
   // Axis-parallel and denormal-component directions (robust box form) inside coherent packets.
   for (std::size_t i = 1; i < rays.size(); i += 7) rays[i].direction.x = (i % 2) ? 0.0f : 1e-41f;
   const std::vector<Hit> ref = check_all_kernels<T::W>(scene, rays);
   for (std::size_t i = 0; i < rays.size(); i += 3)
-    if ((i / 3) % 9 != 8) CHECK(!ref[i].is_hit());
+    if ((i / 3) % 10 != 8) CHECK(!ref[i].is_hit());
 }
 
 TEST_CASE_TEMPLATE("ray kernels: tiny scenes and coincident triangles", T, Width<4>, Width<8>) {

@@ -40,6 +40,10 @@ void check_lanes() {
   std::uint32_t expect = 0;
   for (int i = 0; i < W; ++i) expect |= (a[i] < b[i] ? 1u : 0u) << i;
   CHECK(bits == expect);
+  std::uint32_t signs = 0;
+  for (int i = 0; i < W; ++i) signs |= (std::signbit(a[i]) ? 1u : 0u) << i;
+  CHECK(sign_bits<W>(va) == signs);
+  CHECK(sign_bits<W>(vfloat<W>(-0.0f)) == (1u << W) - 1);
   for (std::uint32_t m : {0u, 1u, 0x5u, (1u << W) - 1, 1u << (W - 1)}) CHECK(movemask<W>(mask_from_bits<W>(m)) == m);
 
   int visited = 0;

@@ -15,27 +15,25 @@ namespace {
 template <int W>
 bool closest1(const BvhArrays<W>& bvh, const Ray& ray, Hit& hit) {
   hit = Hit{};
-  const WatertightRay w = make_watertight_ray(ray);  // validity checked once, before any traversal
-  if (!w.valid || bvh.nodes.empty()) return true;
-  const NodeRay n = make_node_ray<W>(ray);
+  const NodeRay n = make_node_ray<W>(ray);  // validity checked once, before any traversal
+  if (!n.valid || bvh.nodes.empty()) return true;
   const NodeRayV<W> nv(n);
-  const WatertightRayV<W> wv(w);
-  return n.robust ? trace1<W, false, true>(bvh, nv, wv, ChildRef::make_inner(0), hit)
-                  : trace1<W, false, false>(bvh, nv, wv, ChildRef::make_inner(0), hit);
+  LazyWatertightRay<W> w(ray);
+  return n.robust ? trace1<W, false, true>(bvh, nv, w, ChildRef::make_inner(0), hit)
+                  : trace1<W, false, false>(bvh, nv, w, ChildRef::make_inner(0), hit);
 }
 
 /// Any hit of one ray; false when the tree is too deep for its stack.
 template <int W>
 bool any1(const BvhArrays<W>& bvh, const Ray& ray, bool& occluded) {
   occluded = false;
-  const WatertightRay w = make_watertight_ray(ray);
-  if (!w.valid || bvh.nodes.empty()) return true;
   const NodeRay n = make_node_ray<W>(ray);
+  if (!n.valid || bvh.nodes.empty()) return true;
   const NodeRayV<W> nv(n);
-  const WatertightRayV<W> wv(w);
+  LazyWatertightRay<W> w(ray);
   Hit hit;
-  const bool complete = n.robust ? trace1<W, true, true>(bvh, nv, wv, ChildRef::make_inner(0), hit)
-                                 : trace1<W, true, false>(bvh, nv, wv, ChildRef::make_inner(0), hit);
+  const bool complete = n.robust ? trace1<W, true, true>(bvh, nv, w, ChildRef::make_inner(0), hit)
+                                 : trace1<W, true, false>(bvh, nv, w, ChildRef::make_inner(0), hit);
   occluded = hit.is_hit();
   return complete;
 }

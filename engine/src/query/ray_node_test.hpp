@@ -17,7 +17,10 @@
 // dropped by NaN-ignoring min/max (Williams et al. 2005, "An Efficient and Robust Ray-Box Intersection
 // Algorithm"): exact semantics for axis-parallel rays, at one extra subtract per slab.
 #include <cmath>
+#include <cstddef>
 #include <cstdint>
+
+#include "math/watertight.hpp"
 
 #include "bvh/wide_node.hpp"
 #include "meshquery/types.hpp"
@@ -27,38 +30,47 @@ namespace mq::detail {
 
 /// Scalar per-ray constants of the box test. `robust` selects the subtract-then-multiply form.
 struct NodeRay {
-  float org[3];
-  float rdir[3];
-  float c_near[3], c_far[3];  ///< fast form: org * rdir +- pad
+  alignas(16) float org[4];
+  alignas(16) float rdir[4];
+  alignas(16) float c_near[4], c_far[4];  ///< fast form: org * rdir +- pad
   int near_off[3], far_off[3];  ///< float offsets of the near / far plane arrays inside a WideNode<W>, per axis
   float tmin, tmax;
   bool robust;
+  /// The ray can hit anything: ray_is_valid and some 1/d finite. This equals make_watertight_ray(r).valid, which
+  /// asks 1/d[kz] to be finite for the largest |d[kz]| (1/x is monotonic, so that holds iff some 1/d_k is finite).
+  bool valid;
 };
 
 /// Relative widening of tnear / tfar (8 ulp of 1.0).
 inline constexpr float node_widen = 1.0f / (1 << 20);
 
-/// Precomputes NodeRay for a valid ray (see ray_is_valid) and node width W.
+/// Precomputes NodeRay for node width W (one 4-lane division for the three 1/d).
 template <int W>
 inline NodeRay make_node_ray(const Ray& r) {
+  using v4 = simd::vfloat<4>;
+  static_assert(sizeof(Ray) == 32 && offsetof(Ray, direction) == 12);
   NodeRay n;
-  const float d[3] = {r.direction.x, r.direction.y, r.direction.z};
-  const float o[3] = {r.origin.x, r.origin.y, r.origin.z};
-  n.robust = false;
+  // Lanes 0..2 = x, y, z; lane 3 is whatever follows in the Ray (ignored).
+  const v4 o = simd::loadu<4>(&r.origin.x), d = simd::loadu<4>(&r.direction.x);
+  const v4 rdir = v4(1.0f) / d;  // +-inf for +-0
+  const v4 c = o * rdir;
+  const v4 pad = simd::abs<4>(c) * v4(node_widen);
+  simd::store<4>(n.org, o);
+  simd::store<4>(n.rdir, rdir);
+  simd::store<4>(n.c_near, c + pad);
+  simd::store<4>(n.c_far, c - pad);
+  const std::uint32_t finite_rdir = simd::movemask<4>(simd::abs<4>(rdir) < v4(inf)) & 7u;
+  const std::uint32_t c_ok = simd::movemask<4>(simd::abs<4>(c) + (pad + pad) < v4(1e37f)) & 7u;
+  const std::uint32_t neg = simd::sign_bits<4>(d) & 7u;  // sign bits, -0 included
   for (int k = 0; k < 3; ++k) {
-    n.org[k] = o[k];
-    n.rdir[k] = 1.0f / d[k];  // +-inf for +-0
-    const float c = o[k] * n.rdir[k];
-    const float pad = std::fabs(c) * node_widen;
-    n.c_near[k] = c + pad;
-    n.c_far[k] = c - pad;
-    // Octant: a positive (or +0) direction enters through lo and leaves through hi. Offsets: lo_x = 0, lo_y = W,
+    // Octant: a non-negative direction enters through lo and leaves through hi. Offsets: lo_x = 0, lo_y = W,
     // lo_z = 2W, hi_x = 3W, ...
-    const bool neg = std::signbit(d[k]);
-    n.near_off[k] = (neg ? 3 + k : k) * W;
-    n.far_off[k] = (neg ? k : 3 + k) * W;
-    if (!std::isfinite(n.rdir[k]) || !(std::fabs(c) + 2.0f * pad < 1e37f)) n.robust = true;
+    const bool nk = (neg >> k) & 1u;
+    n.near_off[k] = (nk ? 3 + k : k) * W;
+    n.far_off[k] = (nk ? k : 3 + k) * W;
   }
+  n.robust = (finite_rdir & c_ok) != 7u;
+  n.valid = ray_is_valid(r) && finite_rdir != 0;
   n.tmin = r.tmin;
   n.tmax = r.tmax;
   return n;

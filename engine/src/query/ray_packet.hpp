@@ -142,7 +142,7 @@ template <int W, bool AnyHit>
 inline bool finish_single(const BvhArrays<W>& bvh, const NodeRay& n, const WatertightRay& w, std::uint32_t ref,
                           Hit& hit) {
   const NodeRayV<W> nv(n);
-  const WatertightRayV<W> wv(w);
+  LazyWatertightRay<W> wv(w);
   return trace1<W, AnyHit, false>(bvh, nv, wv, ref, hit);
 }
 
@@ -168,7 +168,7 @@ bool trace_packet(const BvhArrays<W>& bvh, std::span<const Ray> rays, Hit* hits)
   for (std::uint32_t m = valid & ~packet; m; m = clear_first(m)) {
     const int i = first_bit(m);
     const NodeRayV<W> nv(pk.node[i]);
-    const WatertightRayV<W> wv(pk.tri[i]);
+    LazyWatertightRay<W> wv(pk.tri[i]);
     const bool ok = pk.node[i].robust ? trace1<W, AnyHit, true>(bvh, nv, wv, ChildRef::make_inner(0), hits[i])
                                       : trace1<W, AnyHit, false>(bvh, nv, wv, ChildRef::make_inner(0), hits[i]);
     if (!ok) return false;

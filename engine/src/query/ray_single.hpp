@@ -63,12 +63,12 @@ inline void merge_block_hits(const BlockHits<W>& h, const TriangleBlock<W>& bloc
 
 }  // namespace single_detail
 
-/// Traces one valid ray (ray_is_valid, make_watertight_ray(...).valid) through the subtree `start` (node 0 for
+/// Traces one valid ray (NodeRay::valid) through the subtree `start` (node 0 for
 /// the whole tree), merging its hits into `best` (pass a miss to start fresh). Returns false when the stack would
 /// have overflowed (then `best` is incomplete). AnyHit: stops at the first hit, setting best.prim to its id (t,
 /// u, v then mean nothing).
 template <int W, bool AnyHit, bool Robust>
-bool trace1(const BvhArrays<W>& bvh, const NodeRayV<W>& nr, const WatertightRayV<W>& tr, std::uint32_t start,
+bool trace1(const BvhArrays<W>& bvh, const NodeRayV<W>& nr, LazyWatertightRay<W>& tri, std::uint32_t start,
             Hit& best) {
   using namespace simd;
   const WideNode<W>* nodes = bvh.nodes.data();
@@ -106,6 +106,7 @@ bool trace1(const BvhArrays<W>& bvh, const NodeRayV<W>& nr, const WatertightRayV
     } else {
       // Leaf: its triangle blocks, W triangles at a time.
       const std::uint32_t first = ChildRef::first_block(cur), count = ChildRef::block_count(cur);
+      const WatertightRayV<W>& tr = tri.get();
       for (std::uint32_t b = first; b < first + count; ++b) {
         const BlockHits<W> h = intersect_block<W, AnyHit>(tr, blocks[b], tfar);
         if (h.mask == 0) continue;

@@ -22,8 +22,9 @@ struct WatertightRayV {
   vf sx, sy, sz;
   vf tmin;
   int off_x, off_y, off_z;  ///< kx * W, ky * W, kz * W: float offsets of the permuted axes of v0 (v1: +3W, v2: +6W)
-  const WatertightRay* s;
+  const WatertightRay* s = nullptr;
 
+  WatertightRayV() = default;  // unset: assign before use
   explicit WatertightRayV(const WatertightRay& w)
       : org_x(w.origin[w.kx]),
         org_y(w.origin[w.ky]),
@@ -36,6 +37,32 @@ struct WatertightRayV {
         off_y(w.ky * W),
         off_z(w.kz * W),
         s(&w) {}
+};
+
+/// The watertight setup of one ray, made on first use: most rays of a typical batch reach no leaf at all (they
+/// miss the mesh's boxes), so the shear setup (three divisions, a branchy axis choice) is left until a leaf.
+template <int W>
+class LazyWatertightRay {
+ public:
+  explicit LazyWatertightRay(const Ray& r) : ray_(&r) {}
+  /// From an existing setup (packet kernels already made it).
+  explicit LazyWatertightRay(const WatertightRay& w) : ray_(nullptr), w_(w), v_(w_) {}
+  LazyWatertightRay(const LazyWatertightRay&) = delete;
+  LazyWatertightRay& operator=(const LazyWatertightRay&) = delete;
+
+  const WatertightRayV<W>& get() {
+    if (ray_) {
+      w_ = make_watertight_ray(*ray_);
+      v_ = WatertightRayV<W>(w_);
+      ray_ = nullptr;
+    }
+    return v_;
+  }
+
+ private:
+  const Ray* ray_;
+  WatertightRay w_;
+  WatertightRayV<W> v_;
 };
 
 /// The hits of one ray on one block: bit i of `mask` set <=> lane i is hit at t[i], with barycentrics
@@ -82,7 +109,7 @@ inline simd::vfloat<W> edge(const simd::vfloat<W>& px, const simd::vfloat<W>& py
 /// (prim == invalid_prim) never hit. AnyHit: returns as soon as one lane is known to hit (t, u, v of the others
 /// unspecified).
 template <int W, bool AnyHit = false>
-inline BlockHits<W> intersect_block(const WatertightRayV<W>& r, const TriangleBlock<W>& block, float tmax) {
+[[gnu::always_inline]] inline BlockHits<W> intersect_block(const WatertightRayV<W>& r, const TriangleBlock<W>& block, float tmax) {
   using namespace simd;
   using vf = vfloat<W>;
   vf ax, ay, az, bx, by, bz, cx, cy, cz;

@@ -202,6 +202,20 @@ inline std::uint32_t movemask(const vmask<W>& m) {
   }
 }
 
+/// Bit i set <=> the sign bit of lane i of v is set (negative numbers, -0 and negative NaNs).
+template <int W>
+inline std::uint32_t sign_bits(const vfloat<W>& v) {
+  if constexpr (W == 4) {
+    return static_cast<std::uint32_t>(_mm_movemask_ps(v));
+  } else if constexpr (W == 8) {
+    return static_cast<std::uint32_t>(_mm256_movemask_ps(v));
+  } else {
+#if defined(__AVX512F__)
+    return static_cast<std::uint32_t>(_mm512_cmplt_epi32_mask(_mm512_castps_si512(v), _mm512_setzero_si512()));
+#endif
+  }
+}
+
 /// Lane indices 0, 1, ..., W-1.
 template <int W>
 inline vint<W> lane_index() {
