@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <type_traits>
 
 #include "build/executor.hpp"
 #include "simd/vfloat.hpp"
@@ -41,8 +42,12 @@ struct Binner {
 
 /// Per axis and bucket: the box grown from its references' boxes, and their count.
 struct Bins {
-  BuildBox box[3][max_bins];
+  union {
+    BuildBox box[3][max_bins];  // not constructed by Bins(): reset() prepares the buckets in use (3 KiB saved)
+  };
   std::uint32_t count[3][max_bins];
+
+  Bins() {}
 
   void reset(int n) {
     for (int a = 0; a < 3; ++a)
@@ -84,6 +89,49 @@ void bin_range(const PrimRef* refs, std::size_t begin, std::size_t end, const Bi
       simd::store<4>(b.lo, simd::min<4>(simd::load<4>(b.lo), lo));
       simd::store<4>(b.hi, simd::max<4>(simd::load<4>(b.hi), hi));
       ++bins.count[a][kb];
+    }
+  }
+}
+
+/// Evaluates the planes of axis `a` (SAH cost C_i (A_l blocks_l + A_r blocks_r), C_i = ci), updating best_cost / best when a plane is cheaper (ties: the earlier plane).
+template <class T>
+void sweep_axis(const Bins& bins, int a, int nb, double ci, int block_shift, double& best_cost, Split& best) {
+  auto blocks = [block_shift](std::uint32_t n) { return double((n + (1u << block_shift) - 1) >> block_shift); };
+  auto area_of = [](const BuildBox& b) -> T {
+    if constexpr (std::is_same_v<T, float>) return b.half_area_float();
+    else return b.half_area();
+  };
+  // Sweep from the right, recording the area and count of buckets k..nb-1 (empty buckets change neither).
+  T right_area[max_bins];
+  std::uint32_t right_count[max_bins];
+  BuildBox acc;
+  std::uint32_t cnt = 0;
+  T area = 0;
+  for (int k = nb - 1; k > 0; --k) {
+    if (bins.count[a][k] != 0) {
+      acc.grow(bins.box[a][k]);
+      cnt += bins.count[a][k];
+      area = area_of(acc);
+    }
+    right_area[k] = area;
+    right_count[k] = cnt;
+  }
+  // Sweep from the left over the planes between bucket k and k+1. A plane after an empty bucket has the same
+  // sides (and cost) as the one before it, which wins the tie: skip it.
+  acc = BuildBox{};
+  cnt = 0;
+  for (int k = 0; k < nb - 1; ++k) {
+    if (bins.count[a][k] == 0) continue;
+    acc.grow(bins.box[a][k]);
+    cnt += bins.count[a][k];
+    if (right_count[k + 1] == 0) break;
+    const double cost = ci * (double(area_of(acc)) * blocks(cnt) +
+                                                double(right_area[k + 1]) * blocks(right_count[k + 1]));
+    if (cost < best_cost) {
+      best_cost = cost;
+      best.kind = Split::sah;
+      best.axis = a;
+      best.bin = k;
     }
   }
 }
@@ -151,41 +199,15 @@ double BinnedSah::find_sah_split(const BuildRange& r, Split& best) const {
   } else {
     bin_range(refs_, r.begin, r.end, binner, bins);
   }
+  // Areas in float when the box is small enough (the common case), else in double: either way without overflow.
+  const bool float_areas = std::max({r.box.extent(0), r.box.extent(1), r.box.extent(2)}) <=
+                           BuildBox::max_float_area_extent;
   for (int a = 0; a < 3; ++a) {
     if (binner.scale[a] == 0.0f) continue;
-    // Sweep from the right, recording the area and count of buckets k..nb-1 (empty buckets change neither).
-    double right_area[max_bins];
-    std::uint32_t right_count[max_bins];
-    BuildBox acc;
-    std::uint32_t cnt = 0;
-    double area = 0.0;
-    for (int k = nb - 1; k > 0; --k) {
-      if (bins.count[a][k] != 0) {
-        acc.grow(bins.box[a][k]);
-        cnt += bins.count[a][k];
-        area = acc.half_area();
-      }
-      right_area[k] = area;
-      right_count[k] = cnt;
-    }
-    // Sweep from the left over the planes between bucket k and k+1. A plane after an empty bucket has the same
-    // sides (and cost) as the one before it, which wins the tie: skip it.
-    acc = BuildBox{};
-    cnt = 0;
-    for (int k = 0; k < nb - 1; ++k) {
-      if (bins.count[a][k] == 0) continue;
-      acc.grow(bins.box[a][k]);
-      cnt += bins.count[a][k];
-      if (right_count[k + 1] == 0) break;
-      const double cost = p_.intersection_cost *
-                          (acc.half_area() * blocks(cnt) + right_area[k + 1] * blocks(right_count[k + 1]));
-      if (cost < best_cost) {
-        best_cost = cost;
-        best.kind = Split::sah;
-        best.axis = a;
-        best.bin = k;
-      }
-    }
+    if (float_areas)
+      sweep_axis<float>(bins, a, nb, p_.intersection_cost, block_shift_, best_cost, best);
+    else
+      sweep_axis<double>(bins, a, nb, p_.intersection_cost, block_shift_, best_cost, best);
   }
   if (best.kind == Split::sah) {
     for (int k = 0; k < nb; ++k) (k <= best.bin ? best.left : best.right).grow(bins.box[best.axis][k]);

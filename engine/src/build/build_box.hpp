@@ -35,6 +35,13 @@ struct alignas(32) BuildBox {
     double ex = double(hi[0]) - lo[0], ey = double(hi[1]) - lo[1], ez = double(hi[2]) - lo[2];
     return ex * ey + ey * ez + ez * ex;
   }
+  /// Half the surface area in float. Precondition: not empty, extents <= max_float_area_extent (no overflow).
+  float half_area_float() const {
+    const float ex = hi[0] - lo[0], ey = hi[1] - lo[1], ez = hi[2] - lo[2];
+    return ex * ey + ey * ez + ez * ex;
+  }
+  /// Largest extent for which half_area_float cannot overflow (3 * 1e18^2 < FLT_MAX).
+  static constexpr double max_float_area_extent = 1e18;
   Aabb to_aabb() const { return {{lo[0], lo[1], lo[2]}, {hi[0], hi[1], hi[2]}}; }
 };
 
