@@ -40,7 +40,8 @@ struct Binner {
   }
 };
 
-/// Per axis and bucket: the box grown from its references' boxes, and their count.
+/// Per axis and bucket: the box grown from its references' boxes, and their count. While binning, a box's hi is
+/// stored negated (lo, -hi), so growing it is a single 8-lane min; finish() restores hi.
 struct Bins {
   union {
     BuildBox box[3][max_bins];  // not constructed by Bins(): reset() prepares the buckets in use (3 KiB saved)
@@ -50,34 +51,53 @@ struct Bins {
   Bins() {}
 
   void reset(int n) {
+    const simd::vfloat<8> empty(inf);  // lo = +inf, -hi = +inf
     for (int a = 0; a < 3; ++a)
       for (int k = 0; k < n; ++k) {
-        box[a][k] = BuildBox{};
+        simd::store<8>(reinterpret_cast<float*>(&box[a][k]), empty);
         count[a][k] = 0;
       }
   }
+  /// Merges another chunk's (still negated) buckets.
   void add(const Bins& o, int n) {
     for (int a = 0; a < 3; ++a)
       for (int k = 0; k < n; ++k) {
-        box[a][k].grow(o.box[a][k]);
+        for (int l = 0; l < 4; ++l) {
+          box[a][k].lo[l] = std::min(box[a][k].lo[l], o.box[a][k].lo[l]);
+          box[a][k].hi[l] = std::min(box[a][k].hi[l], o.box[a][k].hi[l]);
+        }
         count[a][k] += o.count[a][k];
+      }
+  }
+  /// Turns the negated hi back into hi (empty buckets become lo = +inf, hi = -inf).
+  void finish(int n) {
+    const simd::vint<4> sign(std::int32_t(0x80000000u));  // flip the sign bit: exact, keeps -0 / +0 apart
+    for (int a = 0; a < 3; ++a)
+      for (int k = 0; k < n; ++k) {
+        float* hi = box[a][k].hi;
+        simd::store<4>(hi, simd::as_float<4>(simd::as_int<4>(simd::load<4>(hi)) ^ sign));
       }
   }
 };
 
 /// Grows each reference's bucket on every axis by its box. The bucket index is computed for the three axes at
-/// once with the same float operations as Binner::bin (so partition() agrees bit for bit), and each bucket box grows
-/// by two 4-lane min/max (lane 3 carries the id bits: min/max only, no arithmetic on it).
+/// once with the same float operations as Binner::bin (so partition() agrees bit for bit); each bucket grows by one
+/// 8-lane min of (lo, -hi) (lane 3 of lo carries the id bits: min only, never arithmetic).
 void bin_range(const PrimRef* refs, std::size_t begin, std::size_t end, const Binner& binner, Bins& bins) {
   using V = simd::vfloat<4>;
+  using V8 = simd::vfloat<8>;
   bins.reset(binner.bins);
   alignas(16) const float base4[4] = {binner.base[0], binner.base[1], binner.base[2], 0.0f};
   alignas(16) const float scale4[4] = {binner.scale[0], binner.scale[1], binner.scale[2], 0.0f};
+  alignas(32) const std::uint32_t sign8[8] = {0, 0, 0, 0, 0x80000000u, 0x80000000u, 0x80000000u, 0x80000000u};
   const V base = simd::load<4>(base4), scale = simd::load<4>(scale4);
   const V last(binner.last), half(0.5f), zero(0.0f);
+  const simd::vint<8> sign = simd::load_int<8>(sign8);
   const auto xyz = simd::mask_from_bits<4>(0x7);
   for (std::size_t i = begin; i < end; ++i) {
     const V lo = simd::load<4>(refs[i].box.lo), hi = simd::load<4>(refs[i].box.hi);
+    // (lo, -hi) by flipping sign bits: no arithmetic, so the id bits in lane 3 (often denormal floats) are inert.
+    const V8 lo_neg_hi = simd::as_float<8>(simd::as_int<8>(simd::load<8>(reinterpret_cast<const float*>(&refs[i].box))) ^ sign);
     const V c = half * simd::select<4>(xyz, lo, zero) + half * hi;
     V k = (c - base) * scale;
     k = simd::select<4>(k < last, k, last);  // also maps NaN (inf * 0 on a flat axis) to the last bucket
@@ -85,9 +105,8 @@ void bin_range(const PrimRef* refs, std::size_t begin, std::size_t end, const Bi
     simd::store<4>(kf, k);
     for (int a = 0; a < 3; ++a) {
       const int kb = static_cast<int>(kf[a]);
-      BuildBox& b = bins.box[a][kb];
-      simd::store<4>(b.lo, simd::min<4>(simd::load<4>(b.lo), lo));
-      simd::store<4>(b.hi, simd::max<4>(simd::load<4>(b.hi), hi));
+      float* b = reinterpret_cast<float*>(&bins.box[a][kb]);  // lo[4] then hi[4]: 8 contiguous floats
+      simd::store<8>(b, simd::min<8>(simd::load<8>(b), lo_neg_hi));
       ++bins.count[a][kb];
     }
   }
@@ -199,6 +218,7 @@ double BinnedSah::find_sah_split(const BuildRange& r, Split& best) const {
   } else {
     bin_range(refs_, r.begin, r.end, binner, bins);
   }
+  bins.finish(nb);
   // Areas in float when the box is small enough (the common case), else in double: either way without overflow.
   const bool float_areas = std::max({r.box.extent(0), r.box.extent(1), r.box.extent(2)}) <=
                            BuildBox::max_float_area_extent;

@@ -5,6 +5,7 @@
 #include <cstdint>
 
 #include "meshquery/types.hpp"
+#include "simd/vfloat.hpp"
 
 namespace mq::detail {
 
@@ -14,10 +15,8 @@ struct alignas(32) BuildBox {
   float hi[4] = {-inf, -inf, -inf, -inf};
 
   void grow(const BuildBox& b) {
-    for (int k = 0; k < 4; ++k) {
-      lo[k] = std::min(lo[k], b.lo[k]);
-      hi[k] = std::max(hi[k], b.hi[k]);
-    }
+    simd::store<4>(lo, simd::min<4>(simd::load<4>(lo), simd::load<4>(b.lo)));
+    simd::store<4>(hi, simd::max<4>(simd::load<4>(hi), simd::load<4>(b.hi)));
   }
   /// Grows by the point p (4 floats, lane 3 ignored by readers).
   void grow_point(const float* p) {
