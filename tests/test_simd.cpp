@@ -77,6 +77,15 @@ void check_lanes() {
 
 }  // namespace
 
+TEST_CASE("simd layer: 8x8 transpose") {
+  float in[64 + 1];
+  for (int i = 0; i < 65; ++i) in[i] = static_cast<float>(i);
+  alignas(64) float out[8][16];
+  mq::detail::simd::transpose_8x8(in + 1, &out[0][0] + 8, 16);  // unaligned input
+  for (int i = 0; i < 8; ++i)
+    for (int j = 0; j < 8; ++j) CHECK(out[j][8 + i] == in[1 + 8 * i + j]);
+}
+
 TEST_CASE_TEMPLATE("simd layer matches scalar loops", L, Lanes<4>, Lanes<8>) { check_lanes<L::W>(); }
 
 #if defined(__AVX512F__)

@@ -13,7 +13,9 @@
 //   of 8 and 14 of 16), each of them finishes that subtree with the single-ray kernel. Leaves are intersected per
 //   active ray with the single-ray block test, so every hit is bitwise the single-ray one.
 // - Rays the fast box form cannot represent (NodeRay::robust) and invalid rays never join a packet.
+// - Setup is SIMD over the rays; a ray's watertight setup is made when it first reaches a leaf.
 #include <algorithm>
+#include <cstddef>
 #include <cstdint>
 #include <span>
 
@@ -35,16 +37,16 @@ bool batch_looks_coherent(std::span<const Ray> rays);
 
 namespace packet_detail {
 
-/// The rays of one packet, SoA. Lanes beyond the packet or not active hold harmless finite values.
+/// The rays of one packet, SoA: L rays per vector, C vectors. Lanes not in the packet hold whatever their inputs
+/// gave (possibly NaN); they are excluded by the masks everywhere.
 template <int P>
 struct PacketRays {
   static constexpr int L = std::min(P, simd::max_lanes);
   static constexpr int C = P / L;
   using vf = simd::vfloat<L>;
   vf rdir[3][C], c_lo[3][C], c_hi[3][C];
-  vf tmin[C], tfar[C];          ///< tfar: the ray's tmax, shrunk to its closest hit so far
-  NodeRay node[P];
-  WatertightRay tri[P];
+  vf tmin[C];
+  vf tfar[C];  ///< the ray's tmax, shrunk to its closest hit so far; -1 once an any-hit ray is done
 };
 
 /// A packet stack entry: per-ray entry distances (valid where `mask` is set). 64-byte aligned rows.
@@ -59,47 +61,54 @@ struct alignas(64) PacketEntry {
 template <int W>
 inline constexpr int packet_stack_capacity = 64 * (W - 1) + W;
 
-/// Fills `pk` for rays[0, n) and returns the mask of rays that can join the packet (valid and not robust-only).
-/// `valid` receives the mask of rays that can hit at all.
-template <int W, int P>
-std::uint32_t setup(std::span<const Ray> rays, PacketRays<P>& pk, std::uint32_t& valid) {
+/// Fills `pk` for rays[0, n <= P), SIMD over the rays. Returns in `valid` the rays that can hit at all (exactly
+/// NodeRay::valid) and in `packet` those of them the fast box form can represent (!NodeRay::robust).
+template <int P>
+void setup(std::span<const Ray> rays, PacketRays<P>& pk, std::uint32_t& valid, std::uint32_t& packet) {
+  using namespace simd;
   constexpr int L = PacketRays<P>::L;
-  alignas(64) float rdir[3][P], clo[3][P], chi[3][P], tmin[P], tfar[P];
-  std::uint32_t packet = 0;
-  valid = 0;
-  for (int i = 0; i < P; ++i) {
-    bool ok = false;
-    if (i < static_cast<int>(rays.size())) {
-      pk.tri[i] = make_watertight_ray(rays[i]);
-      ok = pk.tri[i].valid;
+  using vf = vfloat<L>;
+  alignas(64) float in[8][P];  // ox oy oz dx dy dz tmin tmax
+  const int n = static_cast<int>(rays.size());
+  static_assert(sizeof(Ray) == 8 * sizeof(float) && offsetof(Ray, tmax) == 7 * sizeof(float));
+  if (n == P) {  // full packet: 8 x 8 transposes of the 32-byte records
+    for (int i = 0; i < P; i += 8) transpose_8x8(&rays[i].origin.x, &in[0][0] + i, P);
+  } else {
+    for (int i = 0; i < P; ++i) {
+      const Ray& r = rays[i < n ? i : 0];
+      in[0][i] = r.origin.x, in[1][i] = r.origin.y, in[2][i] = r.origin.z;
+      in[3][i] = r.direction.x, in[4][i] = r.direction.y, in[5][i] = r.direction.z;
+      in[6][i] = r.tmin, in[7][i] = r.tmax;
     }
-    if (ok) {
-      pk.node[i] = make_node_ray<W>(rays[i]);
-      valid |= 1u << i;
-      if (!pk.node[i].robust) packet |= 1u << i;
-    }
-    const NodeRay& n = pk.node[i];
-    const bool use = (packet >> i) & 1u;
-    for (int k = 0; k < 3; ++k) {
-      // lo is the near plane of a non-negative direction: pad it towards smaller t, hi towards larger t.
-      const bool neg = use && n.near_off[k] != k * W;
-      rdir[k][i] = use ? n.rdir[k] : 1.0f;
-      clo[k][i] = use ? (neg ? n.c_far[k] : n.c_near[k]) : 0.0f;
-      chi[k][i] = use ? (neg ? n.c_near[k] : n.c_far[k]) : 0.0f;
-    }
-    tmin[i] = use ? n.tmin : 0.0f;
-    tfar[i] = use ? n.tmax : -1.0f;
   }
+  valid = packet = 0;
+  const vf big(inf), zero(0.0f), eps(node_widen), limit(1e37f);
   for (int c = 0; c < PacketRays<P>::C; ++c) {
+    vmask<L> ok = load<L>(in[6] + c * L) <= load<L>(in[7] + c * L);  // tmin <= tmax, neither NaN
+    vmask<L> nonzero = vf(0.0f) != vf(0.0f), some_rdir = nonzero, fast = ok;
     for (int k = 0; k < 3; ++k) {
-      pk.rdir[k][c] = simd::load<L>(rdir[k] + c * L);
-      pk.c_lo[k][c] = simd::load<L>(clo[k] + c * L);
-      pk.c_hi[k][c] = simd::load<L>(chi[k] + c * L);
+      const vf o = load<L>(in[k] + c * L), d = load<L>(in[3 + k] + c * L);
+      ok = ok & (abs<L>(o) < big) & (abs<L>(d) < big);
+      nonzero = nonzero | (d != zero);
+      const vf rdir = vf(1.0f) / d;
+      const vf cc = o * rdir;
+      const vf pad = abs<L>(cc) * eps;
+      const vmask<L> neg = as_fmask<L>(as_int<L>(d) < vint<L>(0));
+      // lo is the near plane of a non-negative direction: pad it towards smaller t, hi towards larger t.
+      pk.rdir[k][c] = rdir;
+      pk.c_lo[k][c] = select<L>(neg, cc - pad, cc + pad);
+      pk.c_hi[k][c] = select<L>(neg, cc + pad, cc - pad);
+      const vmask<L> finite_rdir = abs<L>(rdir) < big;
+      some_rdir = some_rdir | finite_rdir;
+      fast = fast & finite_rdir & (abs<L>(cc) + (pad + pad) < limit);
     }
-    pk.tmin[c] = simd::load<L>(tmin + c * L);
-    pk.tfar[c] = simd::load<L>(tfar + c * L);
+    const std::uint32_t in_range = c * L >= n ? 0u : (n - c * L >= 32 ? ~0u : (1u << (n - c * L)) - 1u);
+    const std::uint32_t v = movemask<L>(ok & nonzero & some_rdir) & in_range;
+    valid |= v << (c * L);
+    packet |= (v & movemask<L>(fast)) << (c * L);
+    pk.tmin[c] = load<L>(in[6] + c * L);
+    pk.tfar[c] = load<L>(in[7] + c * L);
   }
-  return packet;
 }
 
 /// Box test of child `k` of `node` for all rays of the packet; returns the bit set of rays hitting it (before
@@ -129,7 +138,7 @@ inline std::uint32_t intersect_child(const WideNode<W>& node, int k, const Packe
   return mask;
 }
 
-/// The smallest entry distance among the rays in `mask`.
+/// The smallest entry distance among the rays in `mask` (not empty).
 template <int P>
 inline float min_entry(const float* t, std::uint32_t mask) {
   float m = t[simd::first_bit(mask)];
@@ -137,13 +146,23 @@ inline float min_entry(const float* t, std::uint32_t mask) {
   return m;
 }
 
-/// One ray finishes subtree `ref` with the single-ray kernel. Returns false on stack overflow.
-template <int W, bool AnyHit>
-inline bool finish_single(const BvhArrays<W>& bvh, const NodeRay& n, const WatertightRay& w, std::uint32_t ref,
-                          Hit& hit) {
-  const NodeRayV<W> nv(n);
-  LazyWatertightRay<W> wv(w);
-  return trace1<W, AnyHit, false>(bvh, nv, wv, ref, hit);
+/// The rays of `mask` whose current closest hit may lie at or beyond their entry distance into `e`.
+template <int P>
+inline std::uint32_t still_open(const PacketEntry<P>& e, const PacketRays<P>& pk) {
+  constexpr int L = PacketRays<P>::L;
+  std::uint32_t m = 0;
+  for (int c = 0; c < PacketRays<P>::C; ++c) m |= simd::movemask<L>(simd::load<L>(e.t + c * L) <= pk.tfar[c]) << (c * L);
+  return m & e.mask;
+}
+
+/// Sets lane i of the packet's tfar vectors.
+template <int P>
+inline void set_tfar(PacketRays<P>& pk, int i, float t) {
+  constexpr int L = PacketRays<P>::L;
+  alignas(64) float row[L];
+  simd::store<L>(row, pk.tfar[i / L]);
+  row[i % L] = t;
+  pk.tfar[i / L] = simd::load<L>(row);
 }
 
 }  // namespace packet_detail
@@ -155,50 +174,66 @@ template <int W, int P, bool AnyHit>
 bool trace_packet(const BvhArrays<W>& bvh, std::span<const Ray> rays, Hit* hits) {
   using namespace simd;
   using namespace packet_detail;
-  constexpr int L = PacketRays<P>::L;
   PacketRays<P> pk;
-  std::uint32_t valid = 0;
-  std::uint32_t packet = setup<W, P>(rays, pk, valid);
+  std::uint32_t valid = 0, packet = 0;
+  setup<P>(rays, pk, valid, packet);
   for (int i = 0; i < P; ++i) hits[i] = Hit{};
   if (bvh.nodes.empty() || valid == 0) return true;
-  alignas(64) float tfar[P];
-  for (int c = 0; c < PacketRays<P>::C; ++c) store<L>(tfar + c * L, pk.tfar[c]);
 
   // Rays that cannot join the packet go alone.
   for (std::uint32_t m = valid & ~packet; m; m = clear_first(m)) {
     const int i = first_bit(m);
-    const NodeRayV<W> nv(pk.node[i]);
-    LazyWatertightRay<W> wv(pk.tri[i]);
-    const bool ok = pk.node[i].robust ? trace1<W, AnyHit, true>(bvh, nv, wv, ChildRef::make_inner(0), hits[i])
-                                      : trace1<W, AnyHit, false>(bvh, nv, wv, ChildRef::make_inner(0), hits[i]);
+    const NodeRay n = make_node_ray<W>(rays[i]);
+    const NodeRayV<W> nv(n);
+    LazyWatertightRay<W> wv(rays[i]);
+    const bool ok = n.robust ? trace1<W, AnyHit, true>(bvh, nv, wv, ChildRef::make_inner(0), hits[i])
+                             : trace1<W, AnyHit, false>(bvh, nv, wv, ChildRef::make_inner(0), hits[i]);
     if (!ok) return false;
   }
+  if (packet == 0) return true;
+
+  // Per-ray watertight setups, made when the ray first reaches a leaf.
+  WatertightRay tri[P];
+  std::uint32_t tri_ready = 0;
+  auto tri_of = [&](int i) -> const WatertightRay& {
+    if (!((tri_ready >> i) & 1u)) {
+      tri[i] = make_watertight_ray(rays[i]);
+      tri_ready |= 1u << i;
+    }
+    return tri[i];
+  };
+  // A ray's hit changed: shrink its interval (closest hit) or retire it (any hit).
+  std::uint32_t done = 0;
+  auto hit_changed = [&](int i) {
+    if constexpr (AnyHit) {
+      done |= 1u << i;
+      set_tfar<P>(pk, i, -1.0f);
+    } else {
+      set_tfar<P>(pk, i, hits[i].t);
+    }
+  };
 
   const WideNode<W>* nodes = bvh.nodes.data();
   const TriangleBlock<W>* blocks = bvh.blocks.data();
   PacketEntry<P> stack[packet_stack_capacity<W>];
   int sp = 0;
   std::uint32_t cur = ChildRef::make_inner(0), active = packet;
-  auto update_tfar = [&](int i) {
-    tfar[i] = hits[i].t;
-    const int c = i / L, lane_i = i % L;
-    alignas(64) float row[L];
-    store<L>(row, pk.tfar[c]);
-    row[lane_i] = AnyHit ? -1.0f : hits[i].t;  // any hit: a finished ray never enters another box
-    pk.tfar[c] = load<L>(row);
-  };
-
   for (;;) {
-    if (active != 0 && popcount(active) <= packet_switch_threshold<P>) {
+    if (popcount(active) <= packet_switch_threshold<P>) {
+      // Few rays left in this subtree: finish it ray by ray.
       for (std::uint32_t m = active; m; m = clear_first(m)) {
         const int i = first_bit(m);
-        if (!finish_single<W, AnyHit>(bvh, pk.node[i], pk.tri[i], cur, hits[i])) return false;
-        if (AnyHit ? hits[i].is_hit() : hits[i].t < tfar[i]) update_tfar(i);
+        const NodeRay n = make_node_ray<W>(rays[i]);
+        const NodeRayV<W> nv(n);
+        LazyWatertightRay<W> wv(tri_of(i));
+        const Hit before = hits[i];
+        if (!trace1<W, AnyHit, false>(bvh, nv, wv, cur, hits[i])) return false;
+        if (hits[i].prim != before.prim || hits[i].t != before.t) hit_changed(i);
       }
-    } else if (active != 0 && ChildRef::is_inner(cur)) {
+    } else if (ChildRef::is_inner(cur)) {
       const WideNode<W>& node = nodes[ChildRef::node_index(cur)];
-      int first_entry = sp, hit_children = 0;
       if (sp + W > packet_stack_capacity<W>) return false;
+      const int first_entry = sp;
       for (int k = 0; k < W; ++k) {
         if (ChildRef::is_empty(node.child[k])) continue;
         PacketEntry<P>& e = stack[sp];
@@ -207,21 +242,23 @@ bool trace_packet(const BvhArrays<W>& bvh, std::span<const Ray> rays, Hit* hits)
         e.ref = node.child[k];
         e.mask = m;
         ++sp;
-        ++hit_children;
       }
+      const int hit_children = sp - first_entry;
       if (hit_children > 1 && !AnyHit) {
-        // Far to near by the smallest entry distance (insertion sort on keys, then permute: n <= W).
+        // Far to near by the smallest entry distance (insertion sort, n <= W).
         float key[8];
-        int order[8];
-        for (int j = 0; j < hit_children; ++j) {
-          key[j] = min_entry<P>(stack[first_entry + j].t, stack[first_entry + j].mask);
-          order[j] = j;
+        for (int j = 0; j < hit_children; ++j) key[j] = min_entry<P>(stack[first_entry + j].t, stack[first_entry + j].mask);
+        for (int a = 1; a < hit_children; ++a) {
+          const PacketEntry<P> e = stack[first_entry + a];
+          const float ka = key[a];
+          int b = a;
+          for (; b > 0 && key[b - 1] < ka; --b) {
+            stack[first_entry + b] = stack[first_entry + b - 1];
+            key[b] = key[b - 1];
+          }
+          stack[first_entry + b] = e;
+          key[b] = ka;
         }
-        for (int a = 1; a < hit_children; ++a)
-          for (int b = a; b > 0 && key[order[b - 1]] < key[order[b]]; --b) std::swap(order[b - 1], order[b]);
-        PacketEntry<P> tmp[8];
-        for (int j = 0; j < hit_children; ++j) tmp[j] = stack[first_entry + order[j]];
-        for (int j = 0; j < hit_children; ++j) stack[first_entry + j] = tmp[j];
       }
       if (hit_children > 0) {
         --sp;
@@ -229,15 +266,17 @@ bool trace_packet(const BvhArrays<W>& bvh, std::span<const Ray> rays, Hit* hits)
         active = stack[sp].mask;
         continue;
       }
-    } else if (active != 0) {
+    } else {
       // Leaf: per active ray, the single-ray block test (bitwise the single-ray answer).
       const std::uint32_t first = ChildRef::first_block(cur), count = ChildRef::block_count(cur);
       for (std::uint32_t m = active; m; m = clear_first(m)) {
         const int i = first_bit(m);
-        const WatertightRayV<W> wv(pk.tri[i]);
+        const WatertightRay& w = tri_of(i);
+        const WatertightRayV<W> wv(w);
         Hit& best = hits[i];
+        const Hit before = best;
         for (std::uint32_t b = first; b < first + count; ++b) {
-          const BlockHits<W> h = intersect_block<W, AnyHit>(wv, blocks[b], tfar[i]);
+          const BlockHits<W> h = intersect_block<W, AnyHit>(wv, blocks[b], AnyHit ? w.tmax : std::min(w.tmax, best.t));
           if (h.mask == 0) continue;
           if constexpr (AnyHit) {
             best.prim = blocks[b].prim[first_bit(h.mask)];
@@ -246,18 +285,14 @@ bool trace_packet(const BvhArrays<W>& bvh, std::span<const Ray> rays, Hit* hits)
             single_detail::merge_block_hits<W>(h, blocks[b], best);
           }
         }
-        if (AnyHit ? best.is_hit() : best.t < tfar[i]) update_tfar(i);
+        if (best.prim != before.prim || best.t != before.t) hit_changed(i);
       }
     }
     // Pop the next entry that still has rays whose current hit may lie beyond its entry distance.
     for (;;) {
       if (sp == 0) return true;
       const PacketEntry<P>& e = stack[--sp];
-      std::uint32_t m = 0;
-      for (std::uint32_t b = e.mask; b; b = clear_first(b)) {
-        const int i = first_bit(b);
-        if (AnyHit ? !hits[i].is_hit() : e.t[i] <= tfar[i]) m |= 1u << i;
-      }
+      const std::uint32_t m = AnyHit ? e.mask & ~done : still_open<P>(e, pk);
       if (m != 0) {
         cur = e.ref;
         active = m;
