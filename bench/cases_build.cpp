@@ -21,9 +21,12 @@ void tris_counter(benchmark::State& st, std::size_t tris, double bytes, const Pe
 }
 
 // The freshly built tree answers 2048 random rays like Embree (or, without Embree, like itself: nothing to check).
-void check_build(const std::string& name, const std::string& scene, const mq::Scene& built) {
+bool first_time(const std::string& name) {
   static std::set<std::string> seen;
-  if (!seen.insert(name).second) return;
+  return seen.insert(name).second;
+}
+
+void check_build(const std::string& name, const std::string& scene, const mq::Scene& built) {
 #if MQB_HAVE_EMBREE
   const auto rays = random_rays(bench_mesh(scene), 2048, 99);
   std::vector<mq::Hit> mine(rays.size()), ref(rays.size());
@@ -43,13 +46,15 @@ std::string add_mq_build(const std::string& scene, mq::Structure structure, int 
     const mq::Mesh& mesh = mq_mesh(scene);
     const mq::BuildOptions opt{.structure = structure, .width = width, .threads = threads};
     std::optional<mq::Scene> built;
-    if (!try_mq(st, [&] { built = mq::Scene::build(mesh, opt); })) return;
-    try {
-      check_build(name, scene, *built);
-    } catch (const std::exception& e) {
-      record_check(name, 0, 0, std::string("trace failed: ") + e.what());
+    if (first_time(name)) {  // once per case, not on every call the framework makes while sizing iterations
+      if (!try_mq(st, [&] { built = mq::Scene::build(mesh, opt); })) return;
+      try {
+        check_build(name, scene, *built);
+      } catch (const std::exception& e) {
+        record_check(name, 0, 0, std::string("trace failed: ") + e.what());
+      }
+      built.reset();
     }
-    built.reset();
     const PeakMemory peak;
     for (auto _ : st) {
       st.PauseTiming();

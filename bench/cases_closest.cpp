@@ -82,8 +82,10 @@ std::string add_mq_closest(const std::string& scene, mq::Structure structure, in
     std::vector<mq::ClosestPoint> out(pts.size());
     const mq::QueryOptions opt{.threads = threads};
     auto run = [&] { ms.scene->closest_points(pts, out, mq::inf, opt); };
-    if (!try_mq(st, run)) return;
-    if (first_time(name)) check(name, scene, out);
+    if (first_time(name)) {
+      if (!try_mq(st, run)) return;
+      check(name, scene, out);
+    }
     for (auto _ : st) {
       run();
       benchmark::ClobberMemory();
@@ -117,9 +119,11 @@ std::string add_cgal_closest(const std::string& scene) {
     const auto& pts = query_points(scene);
     const CgalRef& tree = cgal_scene(scene);
     std::vector<mq::ClosestPoint> out(pts.size());
-    tree.closest_points(pts, out);
 #if MQB_HAVE_EMBREE
-    if (first_time(name)) check(name, scene, out);  // the two references against each other
+    if (first_time(name)) {
+      tree.closest_points(pts, out);
+      check(name, scene, out);  // the two references against each other
+    }
 #endif
     for (auto _ : st) {
       tree.closest_points(pts, out);

@@ -76,13 +76,13 @@ std::string add_mq_collide(const std::string& scene, int width, int threads, boo
     std::vector<mq::PrimPair> pairs;
     const MqScene& ms = mq_scene(scene, mq::Structure::bvh, width);
     if (!ms.scene) return st.SkipWithError(("meshquery: " + ms.error).c_str());
-    if (!try_mq(st, [&] { pairs = mq::collide(*ms.scene, *ms.scene, t, opt); })) return;
-#if MQB_HAVE_FCL
     if (first_time(name)) {
+      if (!try_mq(st, [&] { pairs = mq::collide(*ms.scene, *ms.scene, t, opt); })) return;
+#if MQB_HAVE_FCL
       const Comparison c = compare_pairs(pairs, fcl_pairs(scene));
       record_check(name + " vs fcl", c.checked, c.mismatches, c.detail);
-    }
 #endif
+    }
     for (auto _ : st) {
       if (with_build) {
         const mq::Scene a = mq::Scene::build(mesh, bopt);

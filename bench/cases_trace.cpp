@@ -125,8 +125,11 @@ std::string add_mq_case(const std::string& kind, const std::string& scene, const
       else
         ms.scene->intersect(rays, hits, opt);
     };
-    if (!try_mq(st, run)) return;
-    if (first_time(name)) any_hit ? check_occluded(name, scene, kind, occ) : check_hits(name, scene, kind, hits);
+    // The framework calls a case several times while it sizes the iteration count: warm up and check once.
+    if (first_time(name)) {
+      if (!try_mq(st, run)) return;
+      any_hit ? check_occluded(name, scene, kind, occ) : check_hits(name, scene, kind, hits);
+    }
     for (auto _ : st) {
       run();
       benchmark::ClobberMemory();
@@ -155,9 +158,11 @@ std::string add_embree_case(const std::string& kind, const std::string& scene, c
       if (api == "rtcIntersect16") e.intersect16(rays, hits, threads, coherent);
       if (api == "rtcOccluded1") e.occluded1(rays, occ, threads);
     };
-    run();
-    // Packets and the robust flag against plain rtcIntersect1: checks the harness, and shows what robust changes.
-    if (!any_hit && (api != "rtcIntersect1" || robust) && first_time(name)) check_hits(name, scene, kind, hits);
+    if (first_time(name)) {
+      run();
+      // Packets and the robust flag against plain rtcIntersect1: checks the harness, shows what robust changes.
+      if (!any_hit && (api != "rtcIntersect1" || robust)) check_hits(name, scene, kind, hits);
+    }
     for (auto _ : st) {
       run();
       benchmark::ClobberMemory();
@@ -177,10 +182,13 @@ void register_trace_cases(const SceneCases& s) {
   const std::vector<int> ts = thread_counts();
   for (int t : ts) {
     // Camera rays, closest hit.
+    // All threads: BVH8 only (the widths are compared on one thread).
+    const std::vector<int> widths = t == 1 ? std::vector<int>{4, 8} : std::vector<int>{8};
     std::map<std::string, std::string> mq_names;
-    for (int w : {4, 8})
+    for (int w : widths)
       for (Kernel k : {Kernel::single, Kernel::packet8, Kernel::packet16})
-        mq_names[std::to_string(w) + mq::to_string(k)] = add_mq_case("camera", sc, {Structure::bvh, w, k}, t, false);
+        if (!(w == 4 && k == Kernel::packet8))
+          mq_names[std::to_string(w) + mq::to_string(k)] = add_mq_case("camera", sc, {Structure::bvh, w, k}, t, false);
     const std::string mq_auto = add_mq_case("camera", sc, {Structure::bvh, 8, Kernel::automatic}, t, false);
     std::string kd;
     if (!s.big && t == 1) kd = add_mq_case("camera", sc, {Structure::kdtree, 1, Kernel::single}, t, false);
@@ -189,10 +197,10 @@ void register_trace_cases(const SceneCases& s) {
     const std::string e8 = add_embree_case("camera", sc, "rtcIntersect8", false, t);
     const std::string e16 = add_embree_case("camera", sc, "rtcIntersect16", false, t);
     const std::string tag = " camera " + sc + " t" + std::to_string(t);
-    for (int w : {4, 8}) {
+    for (int w : widths) {
       const std::string W = std::to_string(w);
       add_ratio("bvh" + W + " single vs rtcIntersect1," + tag, mq_names[W + "single"], e1, 1.2);
-      add_ratio("bvh" + W + " packet8 vs rtcIntersect8," + tag, mq_names[W + "packet8"], e8, 0);
+      if (w == 8) add_ratio("bvh" + W + " packet8 vs rtcIntersect8," + tag, mq_names[W + "packet8"], e8, 0);
       add_ratio("bvh" + W + " packet16 vs rtcIntersect16," + tag, mq_names[W + "packet16"], e16, 1.2);
     }
     add_ratio("bvh8 auto vs rtcIntersect16," + tag, mq_auto, e16, 0);
@@ -201,7 +209,7 @@ void register_trace_cases(const SceneCases& s) {
 #endif
     // Random rays: closest hit and any hit; shadow rays: any hit.
     for (bool any_hit : {false, true}) {
-      const std::string m4 = add_mq_case("random", sc, {Structure::bvh, 4, Kernel::single}, t, any_hit);
+      const std::string m4 = t == 1 ? add_mq_case("random", sc, {Structure::bvh, 4, Kernel::single}, t, any_hit) : "";
       const std::string m8 = add_mq_case("random", sc, {Structure::bvh, 8, Kernel::single}, t, any_hit);
       std::string kdr;
       if (!s.big && t == 1) kdr = add_mq_case("random", sc, {Structure::kdtree, 1, Kernel::single}, t, any_hit);
@@ -209,7 +217,8 @@ void register_trace_cases(const SceneCases& s) {
       const std::string api = any_hit ? "rtcOccluded1" : "rtcIntersect1";
       const std::string e = add_embree_case("random", sc, api, false, t);
       const std::string tag = " random " + sc + " t" + std::to_string(t);
-      add_ratio("bvh4 " + std::string(any_hit ? "any hit" : "closest") + " vs " + api + "," + tag, m4, e, 1.2);
+      if (!m4.empty())
+        add_ratio("bvh4 " + std::string(any_hit ? "any hit" : "closest") + " vs " + api + "," + tag, m4, e, 1.2);
       add_ratio("bvh8 " + std::string(any_hit ? "any hit" : "closest") + " vs " + api + "," + tag, m8, e, 1.2);
       if (!kdr.empty()) add_ratio("kdtree vs " + api + "," + tag, kdr, e, 0);
       if (!any_hit && !s.big && t == 1) {
@@ -218,11 +227,11 @@ void register_trace_cases(const SceneCases& s) {
       }
 #endif
     }
-    const std::string s4 = add_mq_case("shadow", sc, {Structure::bvh, 4, Kernel::single}, t, true);
+    const std::string s4 = t == 1 ? add_mq_case("shadow", sc, {Structure::bvh, 4, Kernel::single}, t, true) : "";
     const std::string s8 = add_mq_case("shadow", sc, {Structure::bvh, 8, Kernel::single}, t, true);
 #if MQB_HAVE_EMBREE
     const std::string es = add_embree_case("shadow", sc, "rtcOccluded1", false, t);
-    add_ratio("bvh4 any hit vs rtcOccluded1, shadow " + sc + " t" + std::to_string(t), s4, es, 1.2);
+    if (!s4.empty()) add_ratio("bvh4 any hit vs rtcOccluded1, shadow " + sc + " t" + std::to_string(t), s4, es, 1.2);
     add_ratio("bvh8 any hit vs rtcOccluded1, shadow " + sc + " t" + std::to_string(t), s8, es, 1.2);
 #endif
   }
