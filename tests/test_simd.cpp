@@ -40,6 +40,10 @@ void check_lanes() {
   std::uint32_t expect = 0;
   for (int i = 0; i < W; ++i) expect |= (a[i] < b[i] ? 1u : 0u) << i;
   CHECK(bits == expect);
+  std::uint32_t signs = 0;
+  for (int i = 0; i < W; ++i) signs |= (std::signbit(a[i]) ? 1u : 0u) << i;
+  CHECK(sign_bits<W>(va) == signs);
+  CHECK(sign_bits<W>(vfloat<W>(-0.0f)) == (1u << W) - 1);
   for (std::uint32_t m : {0u, 1u, 0x5u, (1u << W) - 1, 1u << (W - 1)}) CHECK(movemask<W>(mask_from_bits<W>(m)) == m);
 
   int visited = 0;
@@ -72,6 +76,15 @@ void check_lanes() {
 }
 
 }  // namespace
+
+TEST_CASE("simd layer: 8x8 transpose") {
+  float in[64 + 1];
+  for (int i = 0; i < 65; ++i) in[i] = static_cast<float>(i);
+  alignas(64) float out[8][16];
+  mq::detail::simd::transpose_8x8(in + 1, &out[0][0] + 8, 16);  // unaligned input
+  for (int i = 0; i < 8; ++i)
+    for (int j = 0; j < 8; ++j) CHECK(out[j][8 + i] == in[1 + 8 * i + j]);
+}
 
 TEST_CASE_TEMPLATE("simd layer matches scalar loops", L, Lanes<4>, Lanes<8>) { check_lanes<L::W>(); }
 
