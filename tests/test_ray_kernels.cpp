@@ -67,6 +67,7 @@ struct Expect {
 template <int W>
 std::vector<Hit> check_all_kernels(const Scene& scene, const std::vector<Ray>& rays, Expect expect = {}) {
   const auto& bvh = bvh_of<W>(scene);
+  const Scene naive = Scene::build(scene.mesh(), BuildOptions{.structure = Structure::naive});
   std::vector<Hit> ref(rays.size());
   for (std::size_t i = 0; i < rays.size(); ++i) ref[i] = brute_force(scene.mesh(), rays[i]);
 
@@ -87,6 +88,8 @@ std::vector<Hit> check_all_kernels(const Scene& scene, const std::vector<Ray>& r
     if (!same_hit(h, ref[i]) && failures++ < 5) report("single", i, h);
     const Hit hr = bvh.intersect_reference(rays[i]);
     if (!same_hit(hr, ref[i]) && failures++ < 5) report("intersect_reference", i, hr);
+    const Hit hn = naive.intersect(rays[i]);
+    if (!same_hit(hn, ref[i]) && failures++ < 5) report("naive scene", i, hn);
     if (bvh.occluded(rays[i]) != ref[i].is_hit() && failures++ < 5) report("occluded single", i, h);
   }
   if (expect.all_hit) CHECK(misses == 0);
