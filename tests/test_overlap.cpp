@@ -41,9 +41,10 @@ std::vector<PrimPair> brute_collide(const Mesh& a, const Mesh& b, const Transfor
 
 std::vector<PrimPair> brute_self(const Mesh& m) {
   std::vector<PrimPair> out;
+  const std::vector<std::uint8_t> degenerate = detail::degenerate_triangles(m);
   for (std::uint32_t i = 0; i < m.triangle_count(); ++i)
     for (std::uint32_t j = i + 1; j < m.triangle_count(); ++j) {
-      if (detail::meets_beyond_shared(m, i, j)) out.push_back({i, j});
+      if (detail::meets_beyond_shared(m, degenerate, i, j)) out.push_back({i, j});
     }
   return out;
 }

@@ -149,13 +149,13 @@ bool intersects(const Scene& a, const Scene& b, const Transform& b_to_a) {
 std::vector<PrimPair> self_intersections(const Scene& scene, const QueryOptions& options) {
   const BvhOf t = bvh_of(scene, options.threads);
   const Mesh& mesh = scene.mesh();
+  const std::vector<std::uint8_t> degenerate = detail::degenerate_triangles(mesh);
   std::vector<PrimPair> pairs;
   with_widths(t, t, [&](const auto& x, const auto& y) {
     const auto self_test = [&](std::uint32_t pa, std::uint32_t pb, const Triangle& ta, const Triangle& tb) {
       if (pa == pb) return false;
-      // Pairs sharing vertex indices always touch there: decide whether they also meet elsewhere.
-      if (detail::shared_corners(mesh, pa, pb) > 0) return detail::meets_beyond_shared(mesh, pa, pb);
-      return plain_test(pa, pb, ta, tb);
+      (void)ta, (void)tb;  // (the same corners, read with the connectivity)
+      return detail::meets_beyond_shared(mesh, degenerate, pa, pb);
     };
     return overlap_bvhs<true>(x, y, Transform{}, self_test, [&](std::uint32_t pa, std::uint32_t pb) {
       pairs.push_back(PrimPair{std::min(pa, pb), std::max(pa, pb)});
