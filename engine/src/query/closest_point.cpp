@@ -5,6 +5,10 @@
 // naive scene (accel/brute_force.hpp: smallest squared distance in double, ties to the smaller prim id, found when
 // the float distance <= max_dist), so the BVH returns exactly the naive answer: same prim, and bitwise the same
 // point, distance, u and v.
+// (Deferring the reference until after the traversal, shrinking the radius with SIMD distances alone, was tried:
+// 4% fewer instructions on armadillo, not worth the extra assumption that the SIMD distance never underestimates.
+// Most reference calls are ties anyway: the ~6 triangles around a closest vertex all have to be decided.)
+#include <algorithm>
 #include <cmath>
 
 #include "bvh/bvh_scene.hpp"
@@ -34,47 +38,68 @@ Triangle lane_triangle(const TriangleBlock<W>& blk, int i) {
           {blk.v2_x[i], blk.v2_y[i], blk.v2_z[i]}};
 }
 
-}  // namespace
+/// The running answer: the reference result of the best lane so far, with the naive scene's rule.
+struct Best {
+  TrianglePointD r;  // dist2 = +inf
+  std::uint32_t prim = invalid_prim;
 
+  /// Decides lane i of blk with the reference; true when it became the best.
+  template <int W>
+  bool offer(const TriangleBlock<W>& blk, int i, const DVec3& pd) {
+    const Triangle t = lane_triangle(blk, i);
+    if (!is_finite(t.v0) || !is_finite(t.v1) || !is_finite(t.v2)) return false;
+    const TrianglePointD q = closest_point_on_triangle_d(pd, DVec3(t.v0), DVec3(t.v1), DVec3(t.v2));
+    if (q.dist2 < r.dist2 || (q.dist2 == r.dist2 && blk.prim[i] < prim)) {
+      r = q;
+      prim = blk.prim[i];
+      return true;
+    }
+    return false;
+  }
+
+  ClosestPoint result(float max_dist) const {
+    ClosestPoint out;
+    if (prim == invalid_prim) return out;
+    const float distance = float(std::sqrt(r.dist2));
+    if (!(distance <= max_dist)) return out;
+    out.point = to_float(r.point);
+    out.distance = distance;
+    out.u = float(r.u);
+    out.v = float(r.v);
+    out.prim = prim;
+    return out;
+  }
+};
+
+/// Nearest-first traversal; the reference decides every lane that may beat the current best. Exact as long as the
+/// SIMD distance never exceeds the reference by more than `slack` (see closest_slack).
 template <int W>
-ClosestPoint BvhScene<W>::closest_point(Vec3 p, float max_dist) const {
-  const auto& nodes = arrays_.nodes;
-  // Nothing to find: no finite triangle, a non-finite point, or a NaN / negative range.
-  if (nodes.empty() || !is_finite(p) || !(max_dist >= 0.0f)) return ClosestPoint{};
-
-  const float slack = closest_slack(nodes[0], p);
+ClosestPoint closest_eager(const BvhArrays<W>& a, Vec3 p, float max_dist, float slack) {
   const DVec3 pd(p);
-  TrianglePointD best;  // dist2 = +inf
-  std::uint32_t best_prim = invalid_prim;
+  Best best;
   float bound = max_dist + slack;
   float bound2 = bound * bound;
-
-  traverse_nearest<W>(nodes, arrays_.blocks, p, bound2, [&](const TriangleBlock<W>& blk) {
+  traverse_nearest<W>(a.nodes, a.blocks, p, bound2, [&](const TriangleBlock<W>& blk) {
     alignas(64) float d2[W];
     for (std::uint32_t bits = candidate_lanes(blk, p, bound2, d2); bits != 0; bits = simd::clear_first(bits)) {
       const int i = simd::first_bit(bits);
       if (d2[i] > bound2) continue;  // overtaken by a lane of this block
-      const Triangle t = lane_triangle(blk, i);
-      if (!is_finite(t.v0) || !is_finite(t.v1) || !is_finite(t.v2)) continue;
-      const TrianglePointD r = closest_point_on_triangle_d(pd, DVec3(t.v0), DVec3(t.v1), DVec3(t.v2));
-      if (r.dist2 < best.dist2 || (r.dist2 == best.dist2 && blk.prim[i] < best_prim)) {
-        best = r;
-        best_prim = blk.prim[i];
-        bound = std::fmin(max_dist, float(std::sqrt(best.dist2))) + slack;
+      if (best.offer(blk, i, pd)) {
+        bound = std::min(max_dist, float(std::sqrt(best.r.dist2))) + slack;
         bound2 = bound * bound;
       }
     }
   });
-  ClosestPoint out;
-  if (best_prim == invalid_prim) return out;
-  const float distance = float(std::sqrt(best.dist2));
-  if (!(distance <= max_dist)) return out;
-  out.point = to_float(best.point);
-  out.distance = distance;
-  out.u = float(best.u);
-  out.v = float(best.v);
-  out.prim = best_prim;
-  return out;
+  return best.result(max_dist);
+}
+
+}  // namespace
+
+template <int W>
+ClosestPoint BvhScene<W>::closest_point(Vec3 p, float max_dist) const {
+  // Nothing to find: no finite triangle, a non-finite point, or a NaN / negative range.
+  if (arrays_.nodes.empty() || !is_finite(p) || !(max_dist >= 0.0f)) return ClosestPoint{};
+  return closest_eager(arrays_, p, max_dist, closest_slack(arrays_.nodes[0], p));
 }
 
 template <int W>

@@ -6,6 +6,7 @@
 // their distance, so a popped entry that the shrinking bound has overtaken is skipped without a node fetch).
 // Always descending into the nearest child makes the first leaf reached the greedy nearest leaf, which gives a
 // good first radius (fcpw, aggregates/mbvh.inl; Embree's closest_point tutorial does the same with its traverser).
+#include <algorithm>
 #include <cfloat>
 #include <cmath>
 #include <cstdint>
@@ -27,13 +28,14 @@ namespace mq::detail {
 /// (1.2e-4 m), which costs nothing measurable: typical query distances are far larger.
 template <int W>
 float closest_slack(const WideNode<W>& root, Vec3 p) {
-  float m = std::fmax(std::fabs(p.x), std::fmax(std::fabs(p.y), std::fabs(p.z)));
-  for (int i = 0; i < W; ++i) {
-    if (ChildRef::is_empty(root.child[i])) continue;
-    m = std::fmax(m, std::fmax(std::fabs(root.lo_x[i]), std::fabs(root.hi_x[i])));
-    m = std::fmax(m, std::fmax(std::fabs(root.lo_y[i]), std::fabs(root.hi_y[i])));
-    m = std::fmax(m, std::fmax(std::fabs(root.lo_z[i]), std::fabs(root.hi_z[i])));
-  }
+  using V = simd::vfloat<W>;
+  const auto valid = simd::as_fmask<W>(simd::load_int<W>(root.child) != simd::vint<W>(-1));
+  const V lo = simd::max<W>(simd::max<W>(simd::abs<W>(simd::load<W>(root.lo_x)), simd::abs<W>(simd::load<W>(root.lo_y))),
+                            simd::abs<W>(simd::load<W>(root.lo_z)));
+  const V hi = simd::max<W>(simd::max<W>(simd::abs<W>(simd::load<W>(root.hi_x)), simd::abs<W>(simd::load<W>(root.hi_y))),
+                            simd::abs<W>(simd::load<W>(root.hi_z)));
+  const float box = simd::reduce_max<W>(simd::select<W>(valid, simd::max<W>(lo, hi), V(0.0f)));
+  const float m = std::max({std::fabs(p.x), std::fabs(p.y), std::fabs(p.z), box});
   return 1024.0f * FLT_EPSILON * m + FLT_MIN;
 }
 
