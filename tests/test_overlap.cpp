@@ -165,6 +165,7 @@ TEST_CASE_TEMPLATE("overlap: self-intersections", T, Width<4>, Width<8>) {
   const auto want = brute_self(crumpled);
   CHECK(!want.empty());
   CHECK(self_intersections(bvh(crumpled, T::value)) == want);
+  for (int threads : {1, 2}) CHECK(self_intersections(bvh(crumpled, T::value), QueryOptions{.threads = threads}) == want);
 }
 
 TEST_CASE("overlap: self-intersection policy for triangles sharing vertices") {

@@ -74,35 +74,102 @@ std::vector<TriangleBlock<W>> transform_blocks(std::span<const TriangleBlock<W>>
   return out;
 }
 
-/// Runs the pair traversal of two BVHs; emit(prim_a, prim_b) for every intersecting pair (self mode: each
-/// unordered pair once, in either order); stops when emit returns true. Returns true when stopped early.
-template <bool Self, int WA, int WB, class Test, class Emit>
-bool overlap_bvhs(const BvhScene<WA>& a, const BvhScene<WB>& b, const Transform& b_to_a, Test&& test, Emit&& emit) {
-  const auto& aa = a.arrays();
-  const auto& ba = b.arrays();
-  if (aa.nodes.empty() || ba.nodes.empty()) return false;
-  const bool identity = is_identity(b_to_a);
-  std::vector<TriangleBlock<WB>> moved;
-  std::span<const TriangleBlock<WB>> b_blocks = ba.blocks;
-  if (!identity) {
-    moved = transform_blocks<WB>(ba.blocks, b_to_a);
-    b_blocks = moved;
+void sort_unique(std::vector<PrimPair>& pairs) {
+  std::sort(pairs.begin(), pairs.end());
+  pairs.erase(std::unique(pairs.begin(), pairs.end()), pairs.end());
+}
+
+/// Two BVHs made ready for traversal: B's blocks mapped into A's frame, the root pair with both boxes in A's frame.
+template <int WA, int WB>
+struct PreparedPair {
+  std::span<const TriangleBlock<WA>> a_blocks;
+  std::vector<TriangleBlock<WB>> moved;  // B's blocks, transformed (empty for the identity)
+  std::span<const TriangleBlock<WB>> b_blocks;
+  TreePair<WA, WB> trees;
+  SubtreePair root;
+  bool empty = true;
+
+  PreparedPair(const BvhScene<WA>& a, const BvhScene<WB>& b, const Transform& b_to_a) {
+    const auto& aa = a.arrays();
+    const auto& ba = b.arrays();
+    a_blocks = aa.blocks;
+    b_blocks = ba.blocks;
+    if (aa.nodes.empty() || ba.nodes.empty()) return;
+    empty = false;
+    const bool identity = is_identity(b_to_a);
+    trees = TreePair<WA, WB>{aa.nodes, ba.nodes, identity ? nullptr : &b_to_a};
+    Aabb box_b = root_box(ba.nodes[0]);
+    if (!identity) {
+      moved = transform_blocks<WB>(ba.blocks, b_to_a);
+      b_blocks = moved;
+      detail::WideBoxes<WB> m;  // B's root box, mapped with the same conservative rule as its children
+      const WideNode<WB>& r = ba.nodes[0];
+      detail::transform_boxes<WB>(r.lo_x, r.lo_y, r.lo_z, r.hi_x, r.hi_y, r.hi_z, b_to_a, m);
+      box_b = Aabb{};
+      for (int i = 0; i < WB; ++i)
+        if (!ChildRef::is_empty(r.child[i]))
+          box_b.grow(Aabb{{m.lo_x[i], m.lo_y[i], m.lo_z[i]}, {m.hi_x[i], m.hi_y[i], m.hi_z[i]}});
+    }
+    root = SubtreePair{ChildRef::make_inner(0), ChildRef::make_inner(0), root_box(aa.nodes[0]), box_b};
   }
-  TreePair<WA, WB> trees{aa.nodes, ba.nodes, identity ? nullptr : &b_to_a};
-  Aabb box_b = root_box(ba.nodes[0]);
-  if (!identity) {
-    detail::WideBoxes<WB> m;  // map B's root box with the same conservative rule as its children
-    detail::transform_boxes<WB>(ba.nodes[0].lo_x, ba.nodes[0].lo_y, ba.nodes[0].lo_z, ba.nodes[0].hi_x,
-                                ba.nodes[0].hi_y, ba.nodes[0].hi_z, b_to_a, m);
-    box_b = Aabb{};
-    for (int i = 0; i < WB; ++i)
-      if (!ChildRef::is_empty(ba.nodes[0].child[i]))
-        box_b.grow(Aabb{{m.lo_x[i], m.lo_y[i], m.lo_z[i]}, {m.hi_x[i], m.hi_y[i], m.hi_z[i]}});
+
+  /// Traverses from `start`; emit(prim_a, prim_b) for every pair passing test; stops when emit returns true.
+  template <bool Self, class Test, class Emit>
+  bool run(const SubtreePair& start, Test&& test, Emit&& emit) const {
+    return detail::traverse_pairs<WA, WB, Self>(trees, start, [&](std::uint32_t ra, std::uint32_t rb) {
+      return detail::intersect_leaves<WA, WB>(a_blocks, ra, b_blocks, rb, Self && ra == rb, test, emit);
+    });
   }
-  const SubtreePair root{ChildRef::make_inner(0), ChildRef::make_inner(0), root_box(aa.nodes[0]), box_b};
-  return detail::traverse_pairs<WA, WB, Self>(trees, root, [&](std::uint32_t ra, std::uint32_t rb) {
-    return detail::intersect_leaves<WA, WB>(aa.blocks, ra, b_blocks, rb, Self && ra == rb, test, emit);
-  });
+};
+
+struct PushTo {
+  std::vector<SubtreePair>& v;
+  void push(const SubtreePair& p) { v.push_back(p); }
+};
+
+/// All pairs passing `test` (self mode: each unordered pair once, as (min, max)), sorted and unique. With more
+/// than one thread the top of the traversal is expanded breadth-first into independent subtree pairs that TBB
+/// tasks traverse into their own lists; the sorted result does not depend on the thread count.
+template <bool Self, int WA, int WB, class Test>
+std::vector<PrimPair> collect_pairs(const BvhScene<WA>& a, const BvhScene<WB>& b, const Transform& b_to_a,
+                                    Test&& test, int threads) {
+  const PreparedPair<WA, WB> prep(a, b, b_to_a);
+  std::vector<PrimPair> pairs;
+  if (prep.empty) return pairs;
+  const auto emit_into = [](std::vector<PrimPair>& out) {
+    return [&out](std::uint32_t pa, std::uint32_t pb) {
+      out.push_back(Self ? PrimPair{std::min(pa, pb), std::max(pa, pb)} : PrimPair{pa, pb});
+      return false;
+    };
+  };
+  if (detail::resolve_threads(threads) == 1) {
+    prep.template run<Self>(prep.root, test, emit_into(pairs));
+  } else {
+    std::vector<SubtreePair> front{prep.root}, next;
+    for (bool grew = true; grew && front.size() < 256;) {
+      grew = false;
+      next.clear();
+      PushTo out{next};
+      for (const SubtreePair& e : front) {
+        if (ChildRef::is_leaf(e.a) && ChildRef::is_leaf(e.b)) {
+          next.push_back(e);
+        } else {
+          detail::expand_pair<WA, WB, Self>(prep.trees, e, out);
+          grew = true;
+        }
+      }
+      front.swap(next);
+    }
+    std::vector<std::vector<PrimPair>> parts(front.size());
+    detail::with_threads(threads, [&] {
+      detail::parallel_for(front.size(), 1, [&](std::size_t begin, std::size_t end) {
+        for (std::size_t i = begin; i < end; ++i) prep.template run<Self>(front[i], test, emit_into(parts[i]));
+      });
+    });
+    for (const auto& part : parts) pairs.insert(pairs.end(), part.begin(), part.end());
+  }
+  sort_unique(pairs);
+  return pairs;
 }
 
 /// Calls fn(a_bvh, b_bvh) with the concrete widths.
@@ -119,30 +186,21 @@ bool plain_test(std::uint32_t, std::uint32_t, const Triangle& ta, const Triangle
   return triangles_intersect(ta.v0, ta.v1, ta.v2, tb.v0, tb.v1, tb.v2);
 }
 
-void sort_unique(std::vector<PrimPair>& pairs) {
-  std::sort(pairs.begin(), pairs.end());
-  pairs.erase(std::unique(pairs.begin(), pairs.end()), pairs.end());
-}
-
 }  // namespace
 
 std::vector<PrimPair> collide(const Scene& a, const Scene& b, const Transform& b_to_a, const QueryOptions& options) {
   const BvhOf ta = bvh_of(a, options.threads), tb = bvh_of(b, options.threads);
-  std::vector<PrimPair> pairs;
-  with_widths(ta, tb, [&](const auto& x, const auto& y) {
-    return overlap_bvhs<false>(x, y, b_to_a, plain_test, [&](std::uint32_t pa, std::uint32_t pb) {
-      pairs.push_back({pa, pb});
-      return false;
-    });
+  return with_widths(ta, tb, [&](const auto& x, const auto& y) {
+    return collect_pairs<false>(x, y, b_to_a, plain_test, options.threads);
   });
-  sort_unique(pairs);
-  return pairs;
 }
 
 bool intersects(const Scene& a, const Scene& b, const Transform& b_to_a) {
   const BvhOf ta = bvh_of(a, 0), tb = bvh_of(b, 0);
   return with_widths(ta, tb, [&](const auto& x, const auto& y) {
-    return overlap_bvhs<false>(x, y, b_to_a, plain_test, [](std::uint32_t, std::uint32_t) { return true; });
+    const PreparedPair prep(x, y, b_to_a);
+    return !prep.empty &&
+           prep.template run<false>(prep.root, plain_test, [](std::uint32_t, std::uint32_t) { return true; });
   });
 }
 
@@ -150,20 +208,12 @@ std::vector<PrimPair> self_intersections(const Scene& scene, const QueryOptions&
   const BvhOf t = bvh_of(scene, options.threads);
   const Mesh& mesh = scene.mesh();
   const std::vector<std::uint8_t> degenerate = detail::degenerate_triangles(mesh);
-  std::vector<PrimPair> pairs;
-  with_widths(t, t, [&](const auto& x, const auto& y) {
-    const auto self_test = [&](std::uint32_t pa, std::uint32_t pb, const Triangle& ta, const Triangle& tb) {
-      if (pa == pb) return false;
-      (void)ta, (void)tb;  // (the same corners, read with the connectivity)
-      return detail::meets_beyond_shared(mesh, degenerate, pa, pb);
-    };
-    return overlap_bvhs<true>(x, y, Transform{}, self_test, [&](std::uint32_t pa, std::uint32_t pb) {
-      pairs.push_back(PrimPair{std::min(pa, pb), std::max(pa, pb)});
-      return false;
-    });
-  });
-  sort_unique(pairs);
-  return pairs;
+  const auto self_test = [&](std::uint32_t pa, std::uint32_t pb, const Triangle&, const Triangle&) {
+    // (reads the corners with the connectivity, to see which vertices the two share)
+    return pa != pb && detail::meets_beyond_shared(mesh, degenerate, pa, pb);
+  };
+  if (t.w4) return collect_pairs<true>(*t.w4, *t.w4, Transform{}, self_test, options.threads);
+  return collect_pairs<true>(*t.w8, *t.w8, Transform{}, self_test, options.threads);
 }
 
 }  // namespace mq
