@@ -5,6 +5,7 @@
 #include <cstdint>
 
 #include "meshquery/types.hpp"
+#include "simd/vfloat.hpp"
 
 namespace mq::detail {
 
@@ -14,10 +15,8 @@ struct alignas(32) BuildBox {
   float hi[4] = {-inf, -inf, -inf, -inf};
 
   void grow(const BuildBox& b) {
-    for (int k = 0; k < 4; ++k) {
-      lo[k] = std::min(lo[k], b.lo[k]);
-      hi[k] = std::max(hi[k], b.hi[k]);
-    }
+    simd::store<4>(lo, simd::min<4>(simd::load<4>(lo), simd::load<4>(b.lo)));
+    simd::store<4>(hi, simd::max<4>(simd::load<4>(hi), simd::load<4>(b.hi)));
   }
   /// Grows by the point p (4 floats, lane 3 ignored by readers).
   void grow_point(const float* p) {
@@ -35,6 +34,13 @@ struct alignas(32) BuildBox {
     double ex = double(hi[0]) - lo[0], ey = double(hi[1]) - lo[1], ez = double(hi[2]) - lo[2];
     return ex * ey + ey * ez + ez * ex;
   }
+  /// Half the surface area in float. Precondition: not empty, extents <= max_float_area_extent (no overflow).
+  float half_area_float() const {
+    const float ex = hi[0] - lo[0], ey = hi[1] - lo[1], ez = hi[2] - lo[2];
+    return ex * ey + ey * ez + ez * ex;
+  }
+  /// Largest extent for which half_area_float cannot overflow (3 * 1e18^2 < FLT_MAX).
+  static constexpr double max_float_area_extent = 1e18;
   Aabb to_aabb() const { return {{lo[0], lo[1], lo[2]}, {hi[0], hi[1], hi[2]}}; }
 };
 
