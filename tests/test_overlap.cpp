@@ -41,9 +41,10 @@ std::vector<PrimPair> brute_collide(const Mesh& a, const Mesh& b, const Transfor
 
 std::vector<PrimPair> brute_self(const Mesh& m) {
   std::vector<PrimPair> out;
+  const std::vector<std::uint8_t> degenerate = detail::degenerate_triangles(m);
   for (std::uint32_t i = 0; i < m.triangle_count(); ++i)
     for (std::uint32_t j = i + 1; j < m.triangle_count(); ++j) {
-      if (detail::meets_beyond_shared(m, i, j)) out.push_back({i, j});
+      if (detail::meets_beyond_shared(m, degenerate, i, j)) out.push_back({i, j});
     }
   return out;
 }
@@ -164,6 +165,7 @@ TEST_CASE_TEMPLATE("overlap: self-intersections", T, Width<4>, Width<8>) {
   const auto want = brute_self(crumpled);
   CHECK(!want.empty());
   CHECK(self_intersections(bvh(crumpled, T::value)) == want);
+  for (int threads : {1, 2}) CHECK(self_intersections(bvh(crumpled, T::value), QueryOptions{.threads = threads}) == want);
 }
 
 TEST_CASE("overlap: self-intersection policy for triangles sharing vertices") {
