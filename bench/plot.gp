@@ -8,7 +8,7 @@ if (!exists("title")) title = 'meshquery speedup over the reference (same work, 
 set datafile separator "\t"
 stats in using 2 skip 1 nooutput
 n = STATS_records
-set terminal pngcairo size 1400, (160 + 16 * n) font ",9"
+set terminal pngcairo noenhanced size 1400, (160 + 16 * n) font ",9"
 set output out
 set title title
 set logscale x

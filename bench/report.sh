@@ -14,15 +14,22 @@ commit="$(git -C "$root" rev-parse --short HEAD 2>/dev/null || echo unknown)"
 git -C "$root" diff --quiet HEAD 2>/dev/null || commit="$commit (with uncommitted changes)"
 load_before="$(cut -d' ' -f1-3 /proc/loadavg)"
 started="$(date -u '+%Y-%m-%d %H:%M UTC')"
-cmd="tools/run.sh bench-report${*:+ $*}"
+cmd="tools/run.sh bench-report$(printf ' %q' "$@")"
+[ $# -eq 0 ] && cmd="tools/run.sh bench-report"
 mode=full
 for a in "$@"; do [ "$a" = --quick ] && mode="quick (CI-sized: small scenes, 2 iterations per case)"; done
 
+# Sample the 1-minute load average while the bench runs (2 cores: above ~2 means other work competed with it).
+( while :; do cut -d' ' -f1 /proc/loadavg >> "$out/load.txt"; sleep 15; done ) &
+sampler=$!
+: > "$out/load.txt"
 set +e
 "$bench" "$@" --mq_summary="$out/summary.md" --mq_tsv="$out/ratios.tsv" \
   --benchmark_out="$out/bench.json" --benchmark_out_format=json 2>&1 | tee "$out/console.txt"
 status=${PIPESTATUS[0]}
 set -e
+kill "$sampler" 2>/dev/null || true
+load_during="$(sort -n "$out/load.txt" | awk '{a[NR]=$1} END {if (NR) printf "min %s, median %s, max %s over %d samples", a[1], a[int((NR+1)/2)], a[NR], NR}')"
 load_after="$(cut -d' ' -f1-3 /proc/loadavg)"
 [ -s "$out/summary.md" ] || { echo "report.sh: the bench wrote no summary (exit $status)" >&2; exit 1; }
 
@@ -47,7 +54,8 @@ isa="$(grep -o -w -E 'avx512f|avx2' /proc/cpuinfo | sort -u | tr '\n' ' ')"
   echo
   echo "- Run: $started, commit $commit, bench exit status $status"
   echo "- Machine: $cpu, $(nproc) cores, $(free -g | awk '/^Mem:/{print $2}') GiB, ISA: $isa; Debian $(cat /etc/debian_version)"
-  echo "- Load average (1/5/15 min) before: $load_before, after: $load_after"
+  echo "- Load average (1/5/15 min) before: $load_before, after: $load_after; 1-min load sampled every 15 s during"
+  echo "  the run: $load_during (2 cores: a load above 2 means other processes competed with the bench)"
   echo "- Speedup = reference wall time / meshquery wall time for the same queries on the same thread count in"
   echo "  the same process (> 1: meshquery faster). Targets are the issues' goals."
   echo
