@@ -71,7 +71,7 @@ Mesh Mesh::borrow(std::shared_ptr<const void> owner, std::span<const Vec3> posit
 
 bool Mesh::is_finite_triangle(std::size_t prim) const {
   Triangle t = triangle(prim);
-  return is_finite(t.v0) && is_finite(t.v1) && is_finite(t.v2);
+  return is_usable(t.v0) && is_usable(t.v1) && is_usable(t.v2);
 }
 
 }  // namespace mq

@@ -27,7 +27,7 @@ class Mesh {
 
   /// Copies `positions` and `indices` (3 per triangle). Throws mq::Error when indices.size() is not a multiple of
   /// 3, when an index is out of range (naming the triangle), or when there are more than 2^32-1 triangles or
-  /// vertices. Triangles with NaN/inf vertices are kept (they keep their ids) but never hit anything.
+  /// vertices. Triangles with NaN/inf or huge (> max_coordinate) vertices keep their ids but never hit anything.
   static Mesh from_indexed(std::span<const Vec3> positions, std::span<const std::uint32_t> indices);
 
   /// A triangle soup: 3 consecutive positions per triangle. Throws mq::Error when the count is not a multiple of 3.
@@ -48,7 +48,8 @@ class Mesh {
   Triangle triangle(std::size_t prim) const {
     return {positions_[indices_[3 * prim]], positions_[indices_[3 * prim + 1]], positions_[indices_[3 * prim + 2]]};
   }
-  /// True when all three corners of triangle `prim` are finite.
+  /// True when all three corners of triangle `prim` are usable (finite, |coordinate| <= max_coordinate): the
+  /// triangles every structure answers queries with. The others keep their ids but are skipped.
   bool is_finite_triangle(std::size_t prim) const;
 
  private:

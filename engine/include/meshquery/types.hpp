@@ -38,6 +38,16 @@ inline float length(Vec3 a) { return std::sqrt(dot(a, a)); }
 /// True when all three components are finite (not NaN, not +-inf).
 inline bool is_finite(Vec3 a) { return std::isfinite(a.x) && std::isfinite(a.y) && std::isfinite(a.z); }
 
+/// The largest |coordinate| a mesh vertex may have to take part in queries (about sqrt(FLT_MAX) / 10, so squared
+/// distances and cross products of differences cannot overflow float32). Triangles with a vertex beyond it, or
+/// with a NaN/inf coordinate, keep their ids but are skipped by every structure: never hit, never closest.
+inline constexpr float max_coordinate = 1.8e18f;
+
+/// True when `a` is finite and every |component| <= max_coordinate.
+inline bool is_usable(Vec3 a) {
+  return std::fabs(a.x) <= max_coordinate && std::fabs(a.y) <= max_coordinate && std::fabs(a.z) <= max_coordinate;
+}
+
 /// An axis-aligned box [lo, hi]. The default box is empty (lo = +inf, hi = -inf), so growing it by points works.
 struct Aabb {
   Vec3 lo{inf, inf, inf};

@@ -3,6 +3,9 @@
 // This is the only header that includes TBB.
 #include <algorithm>
 #include <cstddef>
+#include <map>
+#include <memory>
+#include <mutex>
 #include <thread>
 
 #include <tbb/blocked_range.h>
@@ -18,11 +21,25 @@ inline int resolve_threads(int threads) {
   return std::max(1, static_cast<int>(tbb::this_task_arena::max_concurrency()));
 }
 
+/// The process-wide arena of `threads` workers, created on first use and kept: creating an arena per call costs
+/// more than a small batch query, and TBB's arena set-up is not safe to repeat after it failed to allocate.
+inline tbb::task_arena& arena_for(int threads) {
+  static std::mutex mutex;
+  static std::map<int, std::unique_ptr<tbb::task_arena>> arenas;
+  const std::lock_guard<std::mutex> lock(mutex);
+  std::unique_ptr<tbb::task_arena>& arena = arenas[threads];
+  if (!arena) {
+    auto created = std::make_unique<tbb::task_arena>(threads);
+    created->initialize();
+    arena = std::move(created);
+  }
+  return *arena;
+}
+
 /// Runs `fn()` inside an arena of `threads` workers (0 = all), so nested parallel_* calls use at most that many.
 template <class Fn>
 decltype(auto) with_threads(int threads, Fn&& fn) {
-  tbb::task_arena arena(resolve_threads(threads));
-  return arena.execute(std::forward<Fn>(fn));
+  return arena_for(resolve_threads(threads)).execute(std::forward<Fn>(fn));
 }
 
 /// Calls body(begin, end) over disjoint chunks covering [0, n), in parallel, chunks of at least `grain` items.

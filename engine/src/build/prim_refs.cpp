@@ -30,7 +30,7 @@ struct ChunkResult {
 
 }  // namespace
 
-bool is_buildable(const Triangle& t) { return is_finite(t.v0) && is_finite(t.v1) && is_finite(t.v2); }
+bool is_buildable(const Triangle& t) { return is_usable(t.v0) && is_usable(t.v1) && is_usable(t.v2); }
 
 PrimRefs compute_prim_refs(const Mesh& mesh) {
   const std::size_t n = mesh.triangle_count();

@@ -55,7 +55,7 @@ ClosestPoint BvhScene<W>::closest_point(Vec3 p, float max_dist) const {
       const int i = simd::first_bit(bits);
       if (d2[i] > bound2) continue;  // overtaken by a lane of this block
       const Triangle t = lane_triangle(blk, i);
-      if (!is_finite(t.v0) || !is_finite(t.v1) || !is_finite(t.v2)) continue;
+      if (!is_usable(t.v0) || !is_usable(t.v1) || !is_usable(t.v2)) continue;
       const TrianglePointD r = closest_point_on_triangle_d(pd, DVec3(t.v0), DVec3(t.v1), DVec3(t.v2));
       if (r.dist2 < best.dist2 || (r.dist2 == best.dist2 && blk.prim[i] < best_prim)) {
         best = r;
