@@ -1,0 +1,307 @@
+#pragma once
+// Packet kernels: P = 8 or 16 coherent rays (camera rays in tiles) traverse the W-wide BVH together, so one node
+// fetch serves the whole packet (Wald, Slusallek et al. 2001; Embree kernels/bvh/bvh_intersector_hybrid.h).
+//
+// - The packet is structure-of-arrays over rays, L = min(P, simd::max_lanes) rays per vector and C = P / L
+//   vectors (16 rays are 1 x 16 lanes with AVX-512, else 2 x 8). An active mask (bit i = ray i) says which rays
+//   take part in the current subtree.
+// - For each non-empty child the box test runs for all active rays (the per-ray octant is handled by min/max of
+//   the two slab planes; the same conservative widening as ray_node_test.hpp). Children hit by some ray are
+//   pushed far to near by their smallest entry distance, each with its per-ray entry distances and mask, so rays
+//   whose current hit is closer drop out when the entry is popped.
+// - When few rays remain active in a subtree (at most `packet_switch_threshold<P>`: Embree switches at about 7
+//   of 8 and 14 of 16), each of them finishes that subtree with the single-ray kernel. Leaves are intersected per
+//   active ray with the single-ray block test, so every hit is bitwise the single-ray one.
+// - Rays the fast box form cannot represent (NodeRay::robust) and invalid rays never join a packet.
+// - Setup is SIMD over the rays; a ray's watertight setup is made when it first reaches a leaf.
+#include <algorithm>
+#include <cstddef>
+#include <cstdint>
+#include <span>
+
+#include "bvh/bvh_scene.hpp"
+#include "query/ray_node_test.hpp"
+#include "query/ray_single.hpp"
+#include "query/watertight_simd.hpp"
+
+namespace mq::detail {
+
+/// A subtree with at most this many active rays of a P-ray packet is finished ray by ray (single-ray kernel).
+/// Measured on armadillo camera tiles (BVH8, one thread, vs rtcIntersect16 in the same process): thresholds 2, 6,
+/// 10 and 13 of 16 gave 0.54x, 0.51x, 0.49x, 0.46x -- our leaves are per ray, so Embree's 14 does not carry over.
+template <int P>
+inline constexpr int packet_switch_threshold = P == 16 ? 6 : 3;
+
+/// True when a batch looks coherent enough for packets: sampled groups of 16 consecutive rays mostly share an
+/// origin and point within a few degrees of each other (camera rays in row-major order do). Cheap: at most 64
+/// groups are inspected.
+bool batch_looks_coherent(std::span<const Ray> rays);
+
+namespace packet_detail {
+
+/// The rays of one packet, SoA: L rays per vector, C vectors. Lanes not in the packet hold whatever their inputs
+/// gave (possibly NaN); they are excluded by the masks everywhere.
+template <int P>
+struct PacketRays {
+  static constexpr int L = std::min(P, simd::max_lanes);
+  static constexpr int C = P / L;
+  using vf = simd::vfloat<L>;
+  vf rdir[3][C], c_lo[3][C], c_hi[3][C];
+  vf tmin[C];
+  vf tfar[C];  ///< the ray's tmax, shrunk to its closest hit so far; -1 once an any-hit ray is done
+};
+
+/// A packet stack entry: per-ray entry distances (valid where `mask` is set). 64-byte aligned rows.
+template <int P>
+struct alignas(64) PacketEntry {
+  float t[P];
+  std::uint32_t ref;
+  std::uint32_t mask;
+};
+
+/// Packet stack capacity: 64 levels of (W - 1) pushes. Deeper trees make the packet fall back to single rays.
+template <int W>
+inline constexpr int packet_stack_capacity = 64 * (W - 1) + W;
+
+/// Fills `pk` for rays[0, n <= P), SIMD over the rays. Returns in `valid` the rays that can hit at all (exactly
+/// NodeRay::valid) and in `packet` those of them the fast box form can represent (!NodeRay::robust).
+template <int P>
+void setup(std::span<const Ray> rays, PacketRays<P>& pk, std::uint32_t& valid, std::uint32_t& packet) {
+  using namespace simd;
+  constexpr int L = PacketRays<P>::L;
+  using vf = vfloat<L>;
+  alignas(64) float in[8][P];  // ox oy oz dx dy dz tmin tmax
+  const int n = static_cast<int>(rays.size());
+  static_assert(sizeof(Ray) == 8 * sizeof(float) && offsetof(Ray, tmax) == 7 * sizeof(float));
+  if (n == P) {  // full packet: 8 x 8 transposes of the 32-byte records
+    for (int i = 0; i < P; i += 8) transpose_8x8(&rays[i].origin.x, &in[0][0] + i, P);
+  } else {
+    for (int i = 0; i < P; ++i) {
+      const Ray& r = rays[i < n ? i : 0];
+      in[0][i] = r.origin.x, in[1][i] = r.origin.y, in[2][i] = r.origin.z;
+      in[3][i] = r.direction.x, in[4][i] = r.direction.y, in[5][i] = r.direction.z;
+      in[6][i] = r.tmin, in[7][i] = r.tmax;
+    }
+  }
+  valid = packet = 0;
+  const vf big(inf), zero(0.0f), eps(node_widen), limit(1e37f);
+  for (int c = 0; c < PacketRays<P>::C; ++c) {
+    vmask<L> ok = load<L>(in[6] + c * L) <= load<L>(in[7] + c * L);  // tmin <= tmax, neither NaN
+    vmask<L> nonzero = vf(0.0f) != vf(0.0f), some_rdir = nonzero, fast = ok;
+    for (int k = 0; k < 3; ++k) {
+      const vf o = load<L>(in[k] + c * L), d = load<L>(in[3 + k] + c * L);
+      ok = ok & (abs<L>(o) < big) & (abs<L>(d) < big);
+      nonzero = nonzero | (d != zero);
+      const vf rdir = vf(1.0f) / d;
+      const vf cc = o * rdir;
+      const vf pad = abs<L>(cc) * eps;
+      const vmask<L> neg = as_fmask<L>(as_int<L>(d) < vint<L>(0));
+      // lo is the near plane of a non-negative direction: pad it towards smaller t, hi towards larger t.
+      pk.rdir[k][c] = rdir;
+      pk.c_lo[k][c] = select<L>(neg, cc - pad, cc + pad);
+      pk.c_hi[k][c] = select<L>(neg, cc + pad, cc - pad);
+      const vmask<L> finite_rdir = abs<L>(rdir) < big;
+      some_rdir = some_rdir | finite_rdir;
+      fast = fast & finite_rdir & (abs<L>(cc) + (pad + pad) < limit);
+    }
+    const std::uint32_t in_range = c * L >= n ? 0u : (n - c * L >= 32 ? ~0u : (1u << (n - c * L)) - 1u);
+    const std::uint32_t v = movemask<L>(ok & nonzero & some_rdir) & in_range;
+    valid |= v << (c * L);
+    packet |= (v & movemask<L>(fast)) << (c * L);
+    pk.tmin[c] = load<L>(in[6] + c * L);
+    pk.tfar[c] = load<L>(in[7] + c * L);
+  }
+}
+
+/// Box test of child `k` of `node` for all rays of the packet; returns the bit set of rays hitting it (before
+/// masking by the active set) and their widened entry distances in `tnear`.
+template <int W, int P>
+inline std::uint32_t intersect_child(const WideNode<W>& node, int k, const PacketRays<P>& pk, float* tnear) {
+  using namespace simd;
+  constexpr int L = PacketRays<P>::L;
+  using vf = vfloat<L>;
+  const vf lo[3] = {vf(node.lo_x[k]), vf(node.lo_y[k]), vf(node.lo_z[k])};
+  const vf hi[3] = {vf(node.hi_x[k]), vf(node.hi_y[k]), vf(node.hi_z[k])};
+  const vf eps(node_widen);
+  std::uint32_t mask = 0;
+  for (int c = 0; c < PacketRays<P>::C; ++c) {
+    vf t0 = pk.tmin[c], t1 = pk.tfar[c];
+    for (int a = 0; a < 3; ++a) {
+      const vf ta = fmsub<L>(lo[a], pk.rdir[a][c], pk.c_lo[a][c]);
+      const vf tb = fmsub<L>(hi[a], pk.rdir[a][c], pk.c_hi[a][c]);
+      t0 = max<L>(t0, min<L>(ta, tb));
+      t1 = min<L>(t1, max<L>(ta, tb));
+    }
+    t0 = fmadd<L>(-abs<L>(t0), eps, t0);
+    t1 = fmadd<L>(abs<L>(t1), eps, t1);
+    store<L>(tnear + c * L, t0);
+    mask |= movemask<L>(t0 <= t1) << (c * L);
+  }
+  return mask;
+}
+
+/// The smallest entry distance among the rays in `mask` (not empty).
+template <int P>
+inline float min_entry(const float* t, std::uint32_t mask) {
+  float m = t[simd::first_bit(mask)];
+  for (mask = simd::clear_first(mask); mask; mask = simd::clear_first(mask)) m = std::min(m, t[simd::first_bit(mask)]);
+  return m;
+}
+
+/// The rays of `mask` whose current closest hit may lie at or beyond their entry distance into `e`.
+template <int P>
+inline std::uint32_t still_open(const PacketEntry<P>& e, const PacketRays<P>& pk) {
+  constexpr int L = PacketRays<P>::L;
+  std::uint32_t m = 0;
+  for (int c = 0; c < PacketRays<P>::C; ++c) m |= simd::movemask<L>(simd::load<L>(e.t + c * L) <= pk.tfar[c]) << (c * L);
+  return m & e.mask;
+}
+
+/// Sets lane i of the packet's tfar vectors.
+template <int P>
+inline void set_tfar(PacketRays<P>& pk, int i, float t) {
+  constexpr int L = PacketRays<P>::L;
+  alignas(64) float row[L];
+  simd::store<L>(row, pk.tfar[i / L]);
+  row[i % L] = t;
+  pk.tfar[i / L] = simd::load<L>(row);
+}
+
+}  // namespace packet_detail
+
+/// Traces rays[0, n) (n <= P) as one packet; hits[i] (P entries) receives ray i's closest hit; AnyHit: hits[i]
+/// is a hit (prim set, t meaningless) when ray i is occluded. Returns false when a stack would overflow (the
+/// caller then answers the rays one by one).
+template <int W, int P, bool AnyHit>
+bool trace_packet(const BvhArrays<W>& bvh, std::span<const Ray> rays, Hit* hits) {
+  using namespace simd;
+  using namespace packet_detail;
+  PacketRays<P> pk;
+  std::uint32_t valid = 0, packet = 0;
+  setup<P>(rays, pk, valid, packet);
+  for (int i = 0; i < P; ++i) hits[i] = Hit{};
+  if (bvh.nodes.empty() || valid == 0) return true;
+
+  // Rays that cannot join the packet go alone.
+  for (std::uint32_t m = valid & ~packet; m; m = clear_first(m)) {
+    const int i = first_bit(m);
+    const NodeRay n = make_node_ray<W>(rays[i]);
+    const NodeRayV<W> nv(n);
+    LazyWatertightRay<W> wv(rays[i]);
+    const bool ok = n.robust ? trace1<W, AnyHit, true>(bvh, nv, wv, ChildRef::make_inner(0), hits[i])
+                             : trace1<W, AnyHit, false>(bvh, nv, wv, ChildRef::make_inner(0), hits[i]);
+    if (!ok) return false;
+  }
+  if (packet == 0) return true;
+
+  // Per-ray watertight setups, made when the ray first reaches a leaf.
+  WatertightRay tri[P];
+  std::uint32_t tri_ready = 0;
+  auto tri_of = [&](int i) -> const WatertightRay& {
+    if (!((tri_ready >> i) & 1u)) {
+      tri[i] = make_watertight_ray(rays[i]);
+      tri_ready |= 1u << i;
+    }
+    return tri[i];
+  };
+  // A ray's hit changed: shrink its interval (closest hit) or retire it (any hit).
+  std::uint32_t done = 0;
+  auto hit_changed = [&](int i) {
+    if constexpr (AnyHit) {
+      done |= 1u << i;
+      set_tfar<P>(pk, i, -1.0f);
+    } else {
+      set_tfar<P>(pk, i, hits[i].t);
+    }
+  };
+
+  const WideNode<W>* nodes = bvh.nodes.data();
+  const TriangleBlock<W>* blocks = bvh.blocks.data();
+  PacketEntry<P> stack[packet_stack_capacity<W>];
+  int sp = 0;
+  std::uint32_t cur = ChildRef::make_inner(0), active = packet;
+  for (;;) {
+    if (popcount(active) <= packet_switch_threshold<P>) {
+      // Few rays left in this subtree: finish it ray by ray.
+      for (std::uint32_t m = active; m; m = clear_first(m)) {
+        const int i = first_bit(m);
+        const NodeRay n = make_node_ray<W>(rays[i]);
+        const NodeRayV<W> nv(n);
+        LazyWatertightRay<W> wv(tri_of(i));
+        const Hit before = hits[i];
+        if (!trace1<W, AnyHit, false>(bvh, nv, wv, cur, hits[i])) return false;
+        if (hits[i].prim != before.prim || hits[i].t != before.t) hit_changed(i);
+      }
+    } else if (ChildRef::is_inner(cur)) {
+      const WideNode<W>& node = nodes[ChildRef::node_index(cur)];
+      if (sp + W > packet_stack_capacity<W>) return false;
+      const int first_entry = sp;
+      for (int k = 0; k < W; ++k) {
+        if (ChildRef::is_empty(node.child[k])) continue;
+        PacketEntry<P>& e = stack[sp];
+        const std::uint32_t m = intersect_child<W, P>(node, k, pk, e.t) & active;
+        if (m == 0) continue;
+        e.ref = node.child[k];
+        e.mask = m;
+        ++sp;
+      }
+      const int hit_children = sp - first_entry;
+      if (hit_children > 1 && !AnyHit) {
+        // Far to near by the smallest entry distance (insertion sort, n <= W).
+        float key[8];
+        for (int j = 0; j < hit_children; ++j) key[j] = min_entry<P>(stack[first_entry + j].t, stack[first_entry + j].mask);
+        for (int a = 1; a < hit_children; ++a) {
+          const PacketEntry<P> e = stack[first_entry + a];
+          const float ka = key[a];
+          int b = a;
+          for (; b > 0 && key[b - 1] < ka; --b) {
+            stack[first_entry + b] = stack[first_entry + b - 1];
+            key[b] = key[b - 1];
+          }
+          stack[first_entry + b] = e;
+          key[b] = ka;
+        }
+      }
+      if (hit_children > 0) {
+        --sp;
+        cur = stack[sp].ref;
+        active = stack[sp].mask;
+        continue;
+      }
+    } else {
+      // Leaf: per active ray, the single-ray block test (bitwise the single-ray answer).
+      const std::uint32_t first = ChildRef::first_block(cur), count = ChildRef::block_count(cur);
+      for (std::uint32_t m = active; m; m = clear_first(m)) {
+        const int i = first_bit(m);
+        const WatertightRay& w = tri_of(i);
+        const WatertightRayV<W> wv(w);
+        Hit& best = hits[i];
+        const Hit before = best;
+        for (std::uint32_t b = first; b < first + count; ++b) {
+          const BlockHits<W> h = intersect_block<W, AnyHit>(wv, blocks[b], AnyHit ? w.tmax : std::min(w.tmax, best.t));
+          if (h.mask == 0) continue;
+          if constexpr (AnyHit) {
+            best.prim = blocks[b].prim[first_bit(h.mask)];
+            break;
+          } else {
+            single_detail::merge_block_hits<W>(h, blocks[b], best);
+          }
+        }
+        if (best.prim != before.prim || best.t != before.t) hit_changed(i);
+      }
+    }
+    // Pop the next entry that still has rays whose current hit may lie beyond its entry distance.
+    for (;;) {
+      if (sp == 0) return true;
+      const PacketEntry<P>& e = stack[--sp];
+      const std::uint32_t m = AnyHit ? e.mask & ~done : still_open<P>(e, pk);
+      if (m != 0) {
+        cur = e.ref;
+        active = m;
+        break;
+      }
+    }
+  }
+}
+
+}  // namespace mq::detail
