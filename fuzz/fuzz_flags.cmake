@@ -8,3 +8,6 @@ if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
     "configure with -DCMAKE_CXX_COMPILER=clang++, or run tools/run.sh fuzz")
 endif()
 add_compile_options(-fsanitize=fuzzer-no-link)
+# The conventional libFuzzer macro: the tree loader then skips checksum comparisons (tree_reader.cpp), so mutated
+# inputs exercise the structural validation and the queries rather than all failing a checksum.
+add_compile_definitions(FUZZING_BUILD_MODE_UNSAFE_FOR_PRODUCTION)

@@ -278,7 +278,7 @@ TEST_CASE("io: structurally invalid trees with valid checksums are rejected") {
   damaged([&](Bytes& b) { blocks(b)[0].prim[1] = blocks(b)[0].prim[0]; }, "stored twice");
   damaged([&](Bytes& b) { blocks(b)[1].v1_z[2] += 1.0f; }, "differ from the mesh");
   damaged([&](Bytes& b) { section<std::uint32_t>(b, tf::SectionKind::indices)[5] = 1u << 30; }, "index");
-  damaged([&](Bytes& b) { section<mq::Vec3>(b, tf::SectionKind::positions)[0].x += 1.0f; }, "triangle hash");
+  damaged([&](Bytes& b) { section<mq::Vec3>(b, tf::SectionKind::positions)[0].x += 1.0f; }, "differ from the mesh");
   damaged([&](Bytes& b) {
     tf::FileHeader h = header_of(b);
     h.sections[3].count += 1000000;  // a count far larger than the file: rejected before anything is allocated
@@ -294,6 +294,13 @@ TEST_CASE("io: structurally invalid trees with valid checksums are rejected") {
     h.sections[2].element_bytes = 64;
     std::memcpy(b.data(), &h, sizeof(h));
   }, "element size");
+  damaged([&](Bytes& b) {  // fuzzer find: a BVH section in a naive file with element size 0 (division by zero)
+    tf::FileHeader h = header_of(b);
+    h.structure = static_cast<std::uint8_t>(mq::Structure::naive);
+    h.node_width = 0;
+    h.sections[2].element_bytes = 0;
+    std::memcpy(b.data(), &h, sizeof(h));
+  }, "not valid with node width 0");
   damaged([&](Bytes& b) {
     tf::FileHeader h = header_of(b);
     h.node_width = 16;

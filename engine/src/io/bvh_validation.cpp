@@ -34,23 +34,25 @@ std::string at(std::size_t node, int lane) {
 template <int W>
 Aabb check_leaf(const Mesh& mesh, std::span<const TriangleBlock<W>> blocks, std::uint32_t first,
                 std::uint32_t count, std::vector<std::uint8_t>& block_used, std::vector<std::uint8_t>& prim_seen,
-                const Walk& walk, const std::string& where) {
+                const Walk& walk, std::size_t node, int node_lane) {
+  const auto where = [&] { return at(node, node_lane); };
   if (std::uint64_t{first} + count > blocks.size())
-    walk.fail(where + ": leaf blocks [" + std::to_string(first) + ", " + std::to_string(std::uint64_t{first} + count) +
+    walk.fail(where() + ": leaf blocks [" + std::to_string(first) + ", " + std::to_string(std::uint64_t{first} + count) +
               ") exceed the " + std::to_string(blocks.size()) + " blocks");
   Aabb exact;
   for (std::uint32_t b = first; b < first + count; ++b) {
-    if (block_used[b]) walk.fail(where + ": block " + std::to_string(b) + " belongs to two leaves");
+    if (block_used[b]) walk.fail(where() + ": block " + std::to_string(b) + " belongs to two leaves");
     block_used[b] = 1;
     const TriangleBlock<W>& blk = blocks[b];
     for (int k = 0; k < W; ++k) {
       const std::uint32_t p = blk.prim[k];
       if (p == invalid_prim) continue;  // padding lane
-      const std::string lane = "block " + std::to_string(b) + " lane " + std::to_string(k);
+      // Messages are built only on failure: this loop runs once per stored triangle.
+      const auto lane = [&] { return "block " + std::to_string(b) + " lane " + std::to_string(k); };
       if (p >= mesh.triangle_count())
-        walk.fail(lane + ": prim id " + std::to_string(p) + " >= triangle count " +
+        walk.fail(lane() + ": prim id " + std::to_string(p) + " >= triangle count " +
                   std::to_string(mesh.triangle_count()));
-      if (prim_seen[p]) walk.fail(lane + ": prim " + std::to_string(p) + " stored twice");
+      if (prim_seen[p]) walk.fail(lane() + ": prim " + std::to_string(p) + " stored twice");
       prim_seen[p] = 1;
       const Triangle t = mesh.triangle(p);
       const Vec3 stored[3] = {{blk.v0_x[k], blk.v0_y[k], blk.v0_z[k]},
@@ -60,7 +62,7 @@ Aabb check_leaf(const Mesh& mesh, std::span<const TriangleBlock<W>> blocks, std:
       for (int c = 0; c < 3; ++c)
         if (!same_bits(stored[c].x, source[c].x) || !same_bits(stored[c].y, source[c].y) ||
             !same_bits(stored[c].z, source[c].z))
-          walk.fail(lane + ": corners of prim " + std::to_string(p) + " differ from the mesh");
+          walk.fail(lane() + ": corners of prim " + std::to_string(p) + " differ from the mesh");
       if (is_finite(t.v0) && is_finite(t.v1) && is_finite(t.v2)) {
         exact.grow(t.v0);
         exact.grow(t.v1);
@@ -110,7 +112,7 @@ void validate_bvh(const Mesh& mesh, std::span<const WideNode<W>> nodes, std::spa
       if (ChildRef::is_leaf(ref)) {
         leaf_exact[std::size_t{n} * W + j] = check_leaf<W>(mesh, blocks, ChildRef::first_block(ref),
                                                            ChildRef::block_count(ref), block_used, prim_seen, walk,
-                                                           at(n, j));
+                                                           n, j);
         continue;
       }
       const std::uint32_t c = ChildRef::node_index(ref);

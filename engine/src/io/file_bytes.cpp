@@ -60,7 +60,13 @@ FileBytes map_file(const std::string& path) {
   const std::size_t size = open_regular(path, d);
   if (size == 0) return {std::make_shared<int>(0), {}};
   auto mapping = std::make_shared<Mapping>();
-  void* p = ::mmap(nullptr, size, PROT_READ, MAP_PRIVATE, d.fd, 0);
+  // MAP_POPULATE: validation reads every byte anyway, so fault all pages in with one call instead of one by one.
+#ifdef MAP_POPULATE
+  constexpr int flags = MAP_PRIVATE | MAP_POPULATE;
+#else
+  constexpr int flags = MAP_PRIVATE;
+#endif
+  void* p = ::mmap(nullptr, size, PROT_READ, flags, d.fd, 0);
   if (p == MAP_FAILED) throw Error(path + ": cannot map: " + errno_text());
   mapping->data = p;
   mapping->size = size;

@@ -21,6 +21,14 @@ namespace mq {
 namespace {
 
 namespace tf = detail::tree_file;
+
+// Fuzzing builds (fuzz/fuzz_flags.cmake) skip the checksum and hash comparisons, as is customary for libFuzzer
+// targets, so mutated inputs reach the structural validation and the queries instead of all failing a checksum.
+#ifdef FUZZING_BUILD_MODE_UNSAFE_FOR_PRODUCTION
+constexpr bool verify_checksums = false;
+#else
+constexpr bool verify_checksums = true;
+#endif
 using tf::FileHeader;
 using tf::SectionEntry;
 using tf::SectionKind;
@@ -51,7 +59,7 @@ FileHeader check_header(std::span<const std::byte> bytes, std::uint64_t file_siz
            n2s(tree_format_version) + " this build reads: rebuild the tree with `meshquery build`");
   const std::uint64_t stored = h.header_checksum;
   h.header_checksum = 0;
-  if (tf::checksum(&h, sizeof(h)) != stored) r.fail("header checksum mismatch (header bytes 0..383 damaged)");
+  if (verify_checksums && tf::checksum(&h, sizeof(h)) != stored) r.fail("header checksum mismatch (header bytes 0..383 damaged)");
   h.header_checksum = stored;
   if (h.header_bytes != sizeof(FileHeader)) r.fail("header size " + n2s(h.header_bytes) + " at offset 16, expected 384");
   if (h.file_bytes != file_size)
@@ -88,7 +96,7 @@ std::optional<std::span<const T>> find_section(std::span<const std::byte> bytes,
     if (e.element_bytes != sizeof(T))
       r.fail(what + ": element size " + n2s(e.element_bytes) + ", this build expects " + n2s(sizeof(T)));
     const std::byte* data = bytes.data() + e.offset;
-    if (tf::checksum(data, e.count * sizeof(T)) != e.checksum)
+    if (verify_checksums && tf::checksum(data, e.count * sizeof(T)) != e.checksum)
       r.fail(what + ": checksum mismatch (bytes " + n2s(e.offset) + ".." + n2s(e.offset + e.count * sizeof(T)) +
              " damaged)");
     found = std::span<const T>(reinterpret_cast<const T*>(data), e.count);
@@ -129,6 +137,8 @@ void check_table(std::span<const std::byte> bytes, const FileHeader& h, const Re
     const SectionEntry& e = h.sections[i];
     const std::string what = std::string("section ") + tf::section_name(e.kind) + " (table entry " + n2s(i) + ")";
     if (std::strcmp(tf::section_name(e.kind), "unknown") == 0) r.fail(what + ": unknown kind " + n2s(e.kind));
+    if (expected_element_bytes(e.kind, h.node_width) == 0)
+      r.fail(what + ": not valid with node width " + n2s(h.node_width) + " (at offset 25)");
     if (e.element_bytes != expected_element_bytes(e.kind, h.node_width))
       r.fail(what + ": element size " + n2s(e.element_bytes) + ", this build expects " +
              n2s(expected_element_bytes(e.kind, h.node_width)));
@@ -224,7 +234,8 @@ Scene parse(const detail::FileBytes& file, const std::string& name) {
   } catch (const Error& e) {
     r.fail(std::string("section indices: ") + e.what());
   }
-  if (tf::hash_triangles(mesh) != h.triangle_hash) r.fail("triangle hash mismatch");
+  // The stored triangle hash identifies the source geometry (info, matching a tree to a mesh file); it is not
+  // recomputed here: the positions and indices checksums already guarantee the mesh bytes.
 
   const Structure s = static_cast<Structure>(h.structure);
   if (s == Structure::kdtree) return make_kdtree(bytes, h, std::move(mesh), file.owner, r);
