@@ -1,10 +1,11 @@
 #pragma once
 // The KD-tree's proximity traversal (scalar): nearest-first over node boxes split from the root box, culling every
-// box farther than the current radius (Arya, Mount et al. 1998 style best-bin-first with a shrinking radius).
+// box farther than the current radius (best-first search with a shrinking radius).
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <limits>
+#include <vector>
 
 #include "kdtree/kdtree_scene.hpp"
 
@@ -31,7 +32,7 @@ inline double kd_distance_slack(Vec3 p, const Aabb& bounds) {
   return 64.0 * std::numeric_limits<double>::epsilon() * m + std::numeric_limits<double>::min();
 }
 
-/// Visits the leaves whose boxes lie within `radius` (+ slack) of p, nearest box first. leaf(first, count, radius)
+/// Visits the leaves whose boxes lie within `radius` (+ slack) of p, nearest pending box first. leaf(first, count, radius)
 /// tests the triangles prim_indices[first, first + count) and may shrink `radius`; boxes beyond the current radius
 /// are culled. radius = +inf visits every leaf.
 template <class Leaf>
@@ -42,13 +43,17 @@ void kd_visit_near(const KdTreeArrays& a, Vec3 p, float radius, Leaf&& leaf) {
     const double r = double(radius) * (1.0 + 4.0 * std::numeric_limits<float>::epsilon()) + slack;
     return d2 > r * r;
   };
+  // Best-first (Hjaltason, Samet 1999): descend into the nearer child directly, keep the farther one in a min-heap
+  // on box distance, and continue from the nearest pending box, so the radius shrinks early and the walk stops at
+  // the first pending box beyond it. The heap storage is per thread and reused (no allocation once warm).
   struct Entry {
-    std::uint32_t node;
     double d2;
+    std::uint32_t node;
     Aabb box;
   };
-  Entry stack[kd_stack_size];
-  int top = 0;
+  thread_local std::vector<Entry> heap;
+  heap.clear();
+  const auto farther = [](const Entry& x, const Entry& y) { return x.d2 > y.d2; };
   std::uint32_t node = 0;
   Aabb box = a.bounds;
   double d2 = kd_box_distance2(p, box);
@@ -63,24 +68,23 @@ void kd_visit_near(const KdTreeArrays& a, Vec3 p, float radius, Leaf&& leaf) {
         if (axis == 1) below.hi.y = above.lo.y = s;
         if (axis == 2) below.hi.z = above.lo.z = s;
         const double db = kd_box_distance2(p, below), da = kd_box_distance2(p, above);
-        // Nearer child first; the farther one waits on the stack with its distance.
-        const bool below_first = db <= da;
-        if (below_first) {
-          stack[top++] = {n.above_child(), da, above};
+        if (db <= da) {
+          if (!beyond(da)) heap.push_back({da, n.above_child(), above}), std::push_heap(heap.begin(), heap.end(), farther);
           node = node + 1, box = below, d2 = db;
         } else {
-          stack[top++] = {node + 1, db, below};
+          if (!beyond(db)) heap.push_back({db, node + 1, below}), std::push_heap(heap.begin(), heap.end(), farther);
           node = n.above_child(), box = above, d2 = da;
         }
         continue;
       }
       if (n.count() > 0) leaf(n.first(), n.count(), radius);
     }
-    if (top == 0) return;
-    --top;
-    node = stack[top].node;
-    d2 = stack[top].d2;
-    box = stack[top].box;
+    if (heap.empty()) return;
+    std::pop_heap(heap.begin(), heap.end(), farther);
+    const Entry e = heap.back();
+    heap.pop_back();
+    if (beyond(e.d2)) return;  // every other pending box is at least as far
+    node = e.node, box = e.box, d2 = e.d2;
   }
 }
 
