@@ -47,7 +47,7 @@ struct Best {
   template <int W>
   bool offer(const TriangleBlock<W>& blk, int i, const DVec3& pd) {
     const Triangle t = lane_triangle(blk, i);
-    if (!is_finite(t.v0) || !is_finite(t.v1) || !is_finite(t.v2)) return false;
+    if (!is_usable(t.v0) || !is_usable(t.v1) || !is_usable(t.v2)) return false;
     const TrianglePointD q = closest_point_on_triangle_d(pd, DVec3(t.v0), DVec3(t.v1), DVec3(t.v2));
     if (q.dist2 < r.dist2 || (q.dist2 == r.dist2 && blk.prim[i] < prim)) {
       r = q;
