@@ -22,8 +22,8 @@ if(NOT MQ_XXHASH_INCLUDE_DIR)
 endif()
 target_include_directories(engine PRIVATE ${MQ_XXHASH_INCLUDE_DIR})
 
-# meshquery::import: import_mesh (io.hpp) through Assimp, for the CLI and tests. Not part of the installed package,
-# so consumers of meshquery::engine never need Assimp.
+# meshquery::import: import_mesh (io.hpp) through Assimp. Installed as its own export set: a consumer gets
+# meshquery::import when Assimp is installed too, and meshquery::engine never needs Assimp.
 mq_require(assimp libassimp-dev)
 file(GLOB MQ_IMPORT_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/io/import/*.cpp)
 add_library(import STATIC ${MQ_IMPORT_SOURCES})
@@ -40,6 +40,8 @@ install(TARGETS engine EXPORT meshqueryTargets
   ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR} LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
 install(DIRECTORY include/meshquery DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
 install(EXPORT meshqueryTargets NAMESPACE meshquery:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/meshquery)
+install(TARGETS import EXPORT meshqueryImportTargets ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
+install(EXPORT meshqueryImportTargets NAMESPACE meshquery:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/meshquery)
 configure_package_config_file(${PROJECT_SOURCE_DIR}/cmake/meshqueryConfig.cmake.in
   ${CMAKE_CURRENT_BINARY_DIR}/meshqueryConfig.cmake INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/meshquery)
 write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/meshqueryConfigVersion.cmake COMPATIBILITY SameMinorVersion)

@@ -70,7 +70,8 @@ void write_file_atomically(const std::string& path, std::span<const std::byte> b
 /// file's mesh order (each placed by the first scene node that references it), degenerate triangles kept; point
 /// and line primitives are skipped. Throws mq::Error naming the file on a missing, unreadable, unparsable or
 /// triangle-less file.
-/// Defined in the separate library meshquery::import (it links Assimp): link that target to use it.
+/// Defined in the separate library meshquery::import (it links Assimp; installed, and found by
+/// find_package(meshquery) when Assimp is installed): link that target to use it.
 Mesh import_mesh(const std::string& path);
 
 }  // namespace mq
