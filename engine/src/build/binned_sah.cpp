@@ -242,8 +242,9 @@ std::size_t BinnedSah::partition(const BuildRange& r, BuildBox& lcbox, BuildBox&
   using V = simd::vfloat<4>;
   const Binner binner(r.cbox, p_.bins);
   const int axis = r.split.axis;
-  const float base = binner.base[axis], scale = binner.scale[axis], last = binner.last;
-  const float limit = float(r.split.bin);
+  const float base = binner.base[axis], scale = binner.scale[axis];
+  // Bucket int(min(k, last)) <= bin  <=>  k < bin + 1 for k in [0, +inf] (NaN: false, like the last bucket).
+  const float limit = float(r.split.bin + 1);
   const V half(0.5f), zero(0.0f);
   const auto xyz = simd::mask_from_bits<4>(0x7);
   V llo(inf), lhi(-inf), rlo(inf), rhi(-inf);
@@ -252,7 +253,7 @@ std::size_t BinnedSah::partition(const BuildRange& r, BuildBox& lcbox, BuildBox&
   };
   auto goes_left = [&](const V& c) {
     const float k = (simd::lane<4>(c, axis) - base) * scale;
-    return float(static_cast<int>(k < last ? k : last)) <= limit;
+    return k < limit;
   };
   std::size_t i = r.begin, j = r.end;
   for (;;) {
