@@ -45,8 +45,7 @@ bool brute_force_occluded(const Mesh& mesh, std::span<const std::uint32_t> prims
 
 ClosestPoint brute_force_closest_point(const Mesh& mesh, std::span<const std::uint32_t> prims, Vec3 p,
                                        float max_dist) {
-  ClosestPoint out;
-  if (!is_finite(p) || !(max_dist >= 0.0f)) return out;
+  if (!is_finite(p) || !(max_dist >= 0.0f)) return ClosestPoint{};
   const DVec3 pd(p);
   TrianglePointD best;
   std::uint32_t best_prim = invalid_prim;
@@ -58,15 +57,7 @@ ClosestPoint brute_force_closest_point(const Mesh& mesh, std::span<const std::ui
       best_prim = prim;
     }
   }
-  if (best_prim == invalid_prim) return out;
-  const float distance = float(std::sqrt(best.dist2));
-  if (!(distance <= max_dist)) return out;
-  out.point = to_float(best.point);
-  out.distance = distance;
-  out.u = float(best.u);
-  out.v = float(best.v);
-  out.prim = best_prim;
-  return out;
+  return to_closest_point(best, best_prim, max_dist);
 }
 
 void brute_force_triangles_within(const Mesh& mesh, std::span<const std::uint32_t> prims, Vec3 p, float radius,

@@ -25,8 +25,7 @@ double triangle_box_distance2(DVec3 p, const Triangle& t) {
 }  // namespace
 
 ClosestPoint KdTreeScene::closest_point(Vec3 p, float max_dist) const {
-  ClosestPoint out;
-  if (!is_finite(p) || !(max_dist >= 0.0f)) return out;
+  if (!is_finite(p) || !(max_dist >= 0.0f)) return ClosestPoint{};
   const DVec3 pd(p);
   TrianglePointD best;
   std::uint32_t best_prim = invalid_prim;
@@ -45,15 +44,7 @@ ClosestPoint KdTreeScene::closest_point(Vec3 p, float max_dist) const {
     }
     if (best_prim != invalid_prim) radius = std::fmin(radius, float(std::sqrt(best.dist2)));
   });
-  if (best_prim == invalid_prim) return out;
-  const float distance = float(std::sqrt(best.dist2));
-  if (!(distance <= max_dist)) return out;
-  out.point = to_float(best.point);
-  out.distance = distance;
-  out.u = float(best.u);
-  out.v = float(best.v);
-  out.prim = best_prim;
-  return out;
+  return to_closest_point(best, best_prim, max_dist);
 }
 
 void KdTreeScene::triangles_within(Vec3 p, float radius, std::vector<std::uint32_t>& out) const {

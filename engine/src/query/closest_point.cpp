@@ -57,18 +57,7 @@ struct Best {
     return false;
   }
 
-  ClosestPoint result(float max_dist) const {
-    ClosestPoint out;
-    if (prim == invalid_prim) return out;
-    const float distance = float(std::sqrt(r.dist2));
-    if (!(distance <= max_dist)) return out;
-    out.point = to_float(r.point);
-    out.distance = distance;
-    out.u = float(r.u);
-    out.v = float(r.v);
-    out.prim = prim;
-    return out;
-  }
+  ClosestPoint result(float max_dist) const { return to_closest_point(r, prim, max_dist); }
 };
 
 /// Nearest-first traversal; the reference decides every lane that may beat the current best. Exact as long as the
