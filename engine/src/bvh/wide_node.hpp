@@ -26,13 +26,16 @@ struct ChildRef {
   }
 };
 
-/// One W-wide node. W = 4: 128 bytes (96 bounds + 16 refs + 16 pad); W = 8: 256 bytes (192 + 32 + 32 pad).
+/// One W-wide node. W = 4: 128 bytes (96 bounds + 16 refs + 16 reserved); W = 8: 256 bytes (192 + 32 + 32).
 /// Bounds are conservative (never smaller than the children's true bounds). Unused lanes: empty ref, inverted box.
 template <int W>
 struct alignas(64) WideNode {
   float lo_x[W], lo_y[W], lo_z[W];
   float hi_x[W], hi_y[W], hi_z[W];
   std::uint32_t child[W];
+  /// Always zero. A named member rather than implicit tail padding, so copying a node copies these bytes too
+  /// and trees (and tree files) are bitwise deterministic (implicit padding is not preserved by copies).
+  std::uint32_t reserved[W];
 };
 
 static_assert(sizeof(WideNode<4>) == 128);
