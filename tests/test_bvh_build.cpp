@@ -2,6 +2,8 @@
 // runs, degenerate inputs, options, and stats.
 #include <doctest/doctest.h>
 
+#include <algorithm>
+
 #include <cmath>
 #include <cstring>
 #include <limits>
@@ -164,8 +166,8 @@ template <int W>
 bool same_tree(const BvhScene<W>& x, const BvhScene<W>& y) {
   const auto &a = x.arrays(), &b = y.arrays();
   return a.nodes.size() == b.nodes.size() && a.blocks.size() == b.blocks.size() &&
-         std::memcmp(a.nodes.data(), b.nodes.data(), a.nodes.size_bytes()) == 0 &&
-         std::memcmp(a.blocks.data(), b.blocks.data(), a.blocks.size_bytes()) == 0;
+         std::ranges::equal(std::as_bytes(a.nodes), std::as_bytes(b.nodes)) &&  // (memcmp of empty spans is UB)
+         std::ranges::equal(std::as_bytes(a.blocks), std::as_bytes(b.blocks));
 }
 
 }  // namespace

@@ -167,8 +167,8 @@ TEST_CASE("kdtree: bitwise identical for 1 and 2 threads, and fast on degenerate
     const auto& a2 = kd_of(s2).arrays();
     REQUIRE(a1.nodes.size() == a2.nodes.size());
     REQUIRE(a1.prim_indices.size() == a2.prim_indices.size());
-    CHECK(std::memcmp(a1.nodes.data(), a2.nodes.data(), a1.nodes.size_bytes()) == 0);
-    CHECK(std::memcmp(a1.prim_indices.data(), a2.prim_indices.data(), a1.prim_indices.size_bytes()) == 0);
+    CHECK(std::ranges::equal(std::as_bytes(a1.nodes), std::as_bytes(a2.nodes)));  // (memcmp of empty spans is UB)
+    CHECK(std::ranges::equal(std::as_bytes(a1.prim_indices), std::as_bytes(a2.prim_indices)));
     const std::size_t n = finite_triangles(mesh);
     CHECK(double(a1.prim_indices.size()) <= detail::kd_duplication_budget * double(n) + 1.0);
     const SceneStats st = s1.stats();
