@@ -71,7 +71,7 @@ cmd_sanitize() {
     "$asan_dir/tests/meshquery_tests" --no-intro --minimal
   sanitizer_build "$tsan_dir" "thread"
   log "running the concurrency tests under TSan"
-  TSAN_OPTIONS=halt_on_error=1 "$tsan_dir/tests/meshquery_tests" --no-intro --minimal --test-case='*concurren*'
+  TSAN_OPTIONS="halt_on_error=1 suppressions=$root/tools/tsan.supp" "$tsan_dir/tests/meshquery_tests" --no-intro --minimal --test-case='*concurren*'
 }
 
 cmd_fuzz() {
