@@ -3,6 +3,9 @@
 // fail the n-th allocation.
 #include <doctest/doctest.h>
 
+// Not in the ThreadSanitizer build: TSan must own operator new/delete (that run covers the concurrency tests only).
+#ifndef __SANITIZE_THREAD__
+
 #include <atomic>
 #include <cstdlib>
 #include <new>
@@ -75,3 +78,5 @@ TEST_CASE("allocation failure during a build: a clean error, then the engine sti
     for (const Ray& r : rays) CHECK(scene.intersect(r).prim == naive.intersect(r).prim);
   }
 }
+
+#endif  // __SANITIZE_THREAD__
