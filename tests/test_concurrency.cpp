@@ -13,6 +13,14 @@ using namespace mq;
 
 namespace {
 
+// Under ThreadSanitizer only the single-query paths run: Debian's libtbb is not instrumented, so TSan cannot see
+// how TBB hands batch work between threads and reports false races there (see tools/tsan.supp).
+#ifdef __SANITIZE_THREAD__
+constexpr bool check_batch_paths = false;
+#else
+constexpr bool check_batch_paths = true;
+#endif
+
 bool same_hit(const Hit& a, const Hit& b) { return std::memcmp(&a, &b, sizeof(Hit)) == 0; }
 bool same_point(const ClosestPoint& a, const ClosestPoint& b) { return std::memcmp(&a, &b, sizeof(a)) == 0; }
 
@@ -42,7 +50,7 @@ TEST_CASE("concurrency: threads sharing one scene get the single-thread answers"
       threads.emplace_back([&, t] {
         int bad = 0;
         // Half the threads use single queries, half the (internally parallel) batch API.
-        if (t % 2 == 0) {
+        if (t % 2 == 0 || !check_batch_paths) {
           for (std::size_t i = 0; i < rays.size(); ++i) {
             bad += !same_hit(scene.intersect(rays[i]), expected_hits[i]);
             bad += (scene.occluded(rays[i]) ? 1 : 0) != expected_occluded[i];
