@@ -35,17 +35,20 @@ struct WatertightRay {
 /// direction. A direction whose largest |component| is below 1/FLT_MAX (so 1/d overflows) counts as zero.
 inline bool ray_is_valid(const Ray& r) {
   const Vec3 d = r.direction;
-  const float m = std::fmax(std::fabs(d.x), std::fmax(std::fabs(d.y), std::fabs(d.z)));
-  return is_finite(r.origin) && is_finite(d) && m * FLT_MAX >= 1.0f && r.tmin <= r.tmax;
+  if (!is_finite(r.origin) || !is_finite(d)) return false;
+  const float ax = std::fabs(d.x), ay = std::fabs(d.y), az = std::fabs(d.z);
+  const float m = ax > ay ? (ax > az ? ax : az) : (ay > az ? ay : az);  // no NaN here: plain compares suffice
+  return m * FLT_MAX >= 1.0f && r.tmin <= r.tmax;
 }
 
-inline WatertightRay make_watertight_ray(const Ray& r) {
+/// The per-ray setup of a ray already known to be valid (ray_is_valid). Always inlined: the SIMD traversal loops
+/// make it lazily, at the first leaf, and must not contain a call.
+[[gnu::always_inline]] inline WatertightRay make_valid_watertight_ray(const Ray& r) {
   WatertightRay w;
   w.origin = r.origin;
   w.tmin = r.tmin;
   w.tmax = r.tmax;
-  w.valid = ray_is_valid(r);
-  if (!w.valid) return w;
+  w.valid = true;
   const Vec3 d = r.direction;
   const float ax = std::fabs(d.x), ay = std::fabs(d.y), az = std::fabs(d.z);
   w.kz = (ax > ay) ? (ax > az ? 0 : 2) : (ay > az ? 1 : 2);
@@ -60,6 +63,18 @@ inline WatertightRay make_watertight_ray(const Ray& r) {
   w.sy = d[w.ky] / d[w.kz];
   w.sz = 1.0f / d[w.kz];  // finite: ray_is_valid bounds |d[kz]| below
   return w;
+}
+
+/// The per-ray setup; `valid` false (and nothing else set) for a ray that can hit nothing.
+inline WatertightRay make_watertight_ray(const Ray& r) {
+  if (!ray_is_valid(r)) {
+    WatertightRay w;
+    w.origin = r.origin;
+    w.tmin = r.tmin;
+    w.tmax = r.tmax;
+    return w;
+  }
+  return make_valid_watertight_ray(r);
 }
 
 /// A vertex in the ray's sheared frame: (x, y) in the plane orthogonal to the ray, z = the vertex's permuted depth

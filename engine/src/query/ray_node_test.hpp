@@ -76,20 +76,26 @@ inline NodeRay make_node_ray(const Ray& r) {
   return n;
 }
 
-/// NodeRay broadcast to W lanes.
+/// NodeRay broadcast to W lanes (with its plane offsets and t-range copied, so a traversal loop holding a local
+/// NodeRayV keeps them in registers).
 template <int W>
 struct NodeRayV {
   using vf = simd::vfloat<W>;
   vf org[3], rdir[3], c_near[3], c_far[3];
   vf tmin;
+  int near_off[3], far_off[3];
+  float tmax;
   const NodeRay* s;
 
-  explicit NodeRayV(const NodeRay& n) : tmin(n.tmin), s(&n) {
+  explicit NodeRayV(const NodeRay& n) : tmin(n.tmin), tmax(n.tmax), s(&n) {
     for (int k = 0; k < 3; ++k) {
-      org[k] = vf(n.org[k]);
+      // Each form broadcasts only what it reads; the other form's fields are zero.
+      org[k] = n.robust ? vf(n.org[k]) : vf(0.0f);
+      c_near[k] = n.robust ? vf(0.0f) : vf(n.c_near[k]);
+      c_far[k] = n.robust ? vf(0.0f) : vf(n.c_far[k]);
       rdir[k] = vf(n.rdir[k]);
-      c_near[k] = vf(n.c_near[k]);
-      c_far[k] = vf(n.c_far[k]);
+      near_off[k] = n.near_off[k];
+      far_off[k] = n.far_off[k];
     }
   }
 };
@@ -102,10 +108,9 @@ inline std::uint32_t intersect_node(const WideNode<W>& node, const NodeRayV<W>& 
   using namespace simd;
   using vf = vfloat<W>;
   const float* base = node.lo_x;
-  const NodeRay& s = *r.s;
   vf tn[3], tf[3];
   for (int k = 0; k < 3; ++k) {
-    const vf pn = load<W>(base + s.near_off[k]), pf = load<W>(base + s.far_off[k]);
+    const vf pn = load<W>(base + r.near_off[k]), pf = load<W>(base + r.far_off[k]);
     if constexpr (Robust) {
       tn[k] = (pn - r.org[k]) * r.rdir[k];
       tf[k] = (pf - r.org[k]) * r.rdir[k];

@@ -63,13 +63,21 @@ inline void merge_block_hits(const BlockHits<W>& h, const TriangleBlock<W>& bloc
 
 }  // namespace single_detail
 
-/// Traces one valid ray (NodeRay::valid) through the subtree `start` (node 0 for
-/// the whole tree), merging its hits into `best` (pass a miss to start fresh). Returns false when the stack would
-/// have overflowed (then `best` is incomplete). AnyHit: stops at the first hit, setting best.prim to its id (t,
-/// u, v then mean nothing).
-template <int W, bool AnyHit, bool Robust>
-bool trace1(const BvhArrays<W>& bvh, const NodeRayV<W>& nr, LazyWatertightRay<W>& tri, std::uint32_t start,
-            Hit& best) {
+/// What one traversal pass ended with.
+enum class TracePass {
+  complete,        ///< `best` is the answer
+  stack_overflow,  ///< the tree is deeper than the stack allows (`best` incomplete)
+  uncertain,       ///< Careful = false only: a leaf lane needs the exact fallback; redo the ray with Careful = true
+};
+
+/// One traversal pass of a valid ray (NodeRay::valid) through the subtree `start`, merging its hits into `best`.
+/// Careful = false is the fast pass: its loop contains no function call, so the compiler keeps the ray in
+/// registers; it gives up (TracePass::uncertain) at the first leaf lane whose watertight edge signs need the
+/// double fallback, which is rare (the ray passes within rounding error of an edge line). `best` then holds only
+/// genuine hits, so the careful pass can start from it: merging the same hits again changes nothing.
+template <int W, bool AnyHit, bool Robust, bool Careful>
+TracePass trace1_pass(const BvhArrays<W>& bvh, const NodeRayV<W>& nr, LazyWatertightRay<W>& tri,
+                      std::uint32_t start, Hit& best) {
   using namespace simd;
   const WideNode<W>* nodes = bvh.nodes.data();
   const TriangleBlock<W>* blocks = bvh.blocks.data();
@@ -77,7 +85,7 @@ bool trace1(const BvhArrays<W>& bvh, const NodeRayV<W>& nr, LazyWatertightRay<W>
   StackEntry stack[stack_capacity<W>];
   int sp = 0;
   std::uint32_t cur = start;
-  float tfar = AnyHit ? nr.s->tmax : std::min(nr.s->tmax, best.t);  // closest hit so far (inclusive bound)
+  float tfar = AnyHit ? nr.tmax : std::min(nr.tmax, best.t);  // closest hit so far (inclusive bound)
   for (;;) {
     if (ChildRef::is_inner(cur)) {
       const WideNode<W>& node = nodes[ChildRef::node_index(cur)];
@@ -90,11 +98,21 @@ bool trace1(const BvhArrays<W>& bvh, const NodeRayV<W>& nr, LazyWatertightRay<W>
           cur = node.child[first];
           continue;
         }
-        if (sp + W > stack_capacity<W>) return false;
+        if (sp + W > stack_capacity<W>) return TracePass::stack_overflow;
         alignas(64) float tn[W];
         store<W>(tn, tnear);
+        const int second = first_bit(mask);
+        mask = clear_first(mask);
+        if (mask == 0) {  // two children: push the farther, descend into the nearer
+          const bool swap = !AnyHit && tn[second] < tn[first];
+          const int near = swap ? second : first, far = swap ? first : second;
+          stack[sp++] = {node.child[far], tn[far]};
+          cur = node.child[near];
+          continue;
+        }
         StackEntry* base = stack + sp;
         stack[sp++] = {node.child[first], tn[first]};
+        stack[sp++] = {node.child[second], tn[second]};
         for (; mask; mask = clear_first(mask)) {
           const int i = first_bit(mask);
           stack[sp++] = {node.child[i], tn[i]};
@@ -108,13 +126,18 @@ bool trace1(const BvhArrays<W>& bvh, const NodeRayV<W>& nr, LazyWatertightRay<W>
       const std::uint32_t first = ChildRef::first_block(cur), count = ChildRef::block_count(cur);
       const WatertightRayV<W>& tr = tri.get();
       for (std::uint32_t b = first; b < first + count; ++b) {
-        const BlockHits<W> h = intersect_block<W, AnyHit>(tr, blocks[b], tfar);
-        if (h.mask == 0) continue;
+        const BlockHits<W> h = intersect_block<W, AnyHit, Careful>(tr, blocks[b], tfar);
         if constexpr (AnyHit) {
-          const int i = first_bit(h.mask);
-          best.prim = blocks[b].prim[i];
-          return true;
-        } else {
+          if (h.mask != 0) {
+            best.prim = blocks[b].prim[first_bit(h.mask)];
+            return TracePass::complete;
+          }
+        }
+        if constexpr (!Careful) {
+          if (h.uncertain != 0) return TracePass::uncertain;
+        }
+        if constexpr (!AnyHit) {
+          if (h.mask == 0) continue;
           single_detail::merge_block_hits<W>(h, blocks[b], best);
           tfar = best.t;
         }
@@ -122,7 +145,7 @@ bool trace1(const BvhArrays<W>& bvh, const NodeRayV<W>& nr, LazyWatertightRay<W>
     }
     // Pop the nearest entry that may still hold a closer (or tied) hit.
     for (;;) {
-      if (sp == 0) return true;
+      if (sp == 0) return TracePass::complete;
       const StackEntry e = stack[--sp];
       if (AnyHit || e.t <= tfar) {
         cur = e.ref;
@@ -130,6 +153,18 @@ bool trace1(const BvhArrays<W>& bvh, const NodeRayV<W>& nr, LazyWatertightRay<W>
       }
     }
   }
+}
+
+/// Traces one valid ray (NodeRay::valid) through the subtree `start` (node 0 for the whole tree), merging its hits
+/// into `best` (pass a miss to start fresh): the fast pass, then the careful one when the fast pass met an
+/// uncertain lane. Returns false when the stack would have overflowed (then `best` is incomplete). AnyHit: stops
+/// at the first hit, setting best.prim to its id (t, u, v then mean nothing).
+template <int W, bool AnyHit, bool Robust>
+bool trace1(const BvhArrays<W>& bvh, const NodeRayV<W>& nr, LazyWatertightRay<W>& tri, std::uint32_t start,
+            Hit& best) {
+  TracePass pass = trace1_pass<W, AnyHit, Robust, false>(bvh, nr, tri, start, best);
+  if (pass == TracePass::uncertain) pass = trace1_pass<W, AnyHit, Robust, true>(bvh, nr, tri, start, best);
+  return pass == TracePass::complete;
 }
 
 }  // namespace mq::detail

@@ -50,9 +50,10 @@ class LazyWatertightRay {
   LazyWatertightRay(const LazyWatertightRay&) = delete;
   LazyWatertightRay& operator=(const LazyWatertightRay&) = delete;
 
-  const WatertightRayV<W>& get() {
+  /// Precondition: the ray is valid (ray_is_valid).
+  [[gnu::always_inline]] const WatertightRayV<W>& get() {
     if (ray_) {
-      w_ = make_watertight_ray(*ray_);
+      w_ = make_valid_watertight_ray(*ray_);
       v_ = WatertightRayV<W>(w_);
       ray_ = nullptr;
     }
@@ -71,6 +72,7 @@ class LazyWatertightRay {
 template <int W>
 struct BlockHits {
   std::uint32_t mask = 0;
+  std::uint32_t uncertain = 0;  ///< Careful = false only: lanes left undecided (see intersect_block)
   simd::vfloat<W> t, u_num, v_num, den;
 
   float u(int i) const { return simd::lane<W>(u_num, i) / simd::lane<W>(den, i); }
@@ -108,7 +110,11 @@ inline simd::vfloat<W> edge(const simd::vfloat<W>& px, const simd::vfloat<W>& py
 /// Intersects the ray with the W triangles of `block` for t in [w.tmin, tmax] (inclusive); padding lanes
 /// (prim == invalid_prim) never hit. AnyHit: returns as soon as one lane is known to hit (t, u, v of the others
 /// unspecified).
-template <int W, bool AnyHit = false>
+/// Careful = true decides every lane, calling the scalar reference for the rare uncertain ones. Careful = false
+/// never calls out (so a traversal loop around it keeps its registers): it decides the certain lanes only and
+/// reports the uncertain ones in `uncertain`; the caller must then redo the ray with Careful = true. `mask` then
+/// holds only certain hits.
+template <int W, bool AnyHit = false, bool Careful = true>
 [[gnu::always_inline]] inline BlockHits<W> intersect_block(const WatertightRayV<W>& r, const TriangleBlock<W>& block, float tmax) {
   using namespace simd;
   using vf = vfloat<W>;
@@ -143,6 +149,10 @@ template <int W, bool AnyHit = false>
     out.den = det;
   }
   if (redo == 0) return out;
+  if constexpr (!Careful) {
+    out.uncertain = redo;
+    return out;
+  }
 
   // Rare: the ray passes within rounding error of an edge or vertex of these lanes; the scalar reference
   // decides them (in double). Writing lanes back through memory is fine at this frequency.
