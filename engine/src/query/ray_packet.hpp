@@ -20,6 +20,7 @@
 #include <span>
 
 #include "bvh/bvh_scene.hpp"
+#include "query/packet_leaf.hpp"
 #include "query/ray_node_test.hpp"
 #include "query/ray_single.hpp"
 #include "query/watertight_simd.hpp"
@@ -31,6 +32,12 @@ namespace mq::detail {
 /// 10 and 13 of 16 gave 0.54x, 0.51x, 0.49x, 0.46x -- our leaves are per ray, so Embree's 14 does not carry over.
 template <int P>
 inline constexpr int packet_switch_threshold = P == 16 ? 6 : 3;
+
+/// A leaf reached by at least this many rays sharing an axis permutation is tested triangle by triangle against
+/// all of them at once (packet_leaf.hpp), the others ray by ray. One triangle costs about what one ray's block of
+/// W triangles costs, per vector of rays.
+template <int P>
+inline constexpr int packet_leaf_min_rays = 6 * packet_detail::PacketTriangleRays<P>::C;
 
 /// True when a batch looks coherent enough for packets: sampled groups of 16 consecutive rays mostly share an
 /// origin and point within a few degrees of each other (camera rays in row-major order do). Cheap: at most 64
@@ -204,6 +211,9 @@ bool trace_packet(const BvhArrays<W>& bvh, std::span<const Ray> rays, Hit* hits)
     }
     return tri[i];
   };
+  // The packet-wide leaf test's setup, made when a leaf is first reached by enough rays.
+  PacketTriangleRays<P> together_rays;
+  bool together_ready = false;
   // A ray's hit changed: shrink its interval (closest hit) or retire it (any hit).
   std::uint32_t done = 0;
   auto hit_changed = [&](int i) {
@@ -271,7 +281,29 @@ bool trace_packet(const BvhArrays<W>& bvh, std::span<const Ray> rays, Hit* hits)
     } else {
       // Leaf: per active ray, the single-ray block test (bitwise the single-ray answer).
       const std::uint32_t first = ChildRef::first_block(cur), count = ChildRef::block_count(cur);
-      for (std::uint32_t m = active; m; m = clear_first(m)) {
+      std::uint32_t per_ray = active;
+      if (popcount(active) >= packet_leaf_min_rays<P>) {
+        if (!together_ready) {
+          for (std::uint32_t m = packet; m; m = clear_first(m)) tri_of(first_bit(m));
+          make_packet_triangle_rays<P>(tri, packet, together_rays);
+          together_ready = true;
+        }
+        const std::uint32_t together = active & together_rays.rays;
+        if (popcount(together) >= packet_leaf_min_rays<P>) {
+          constexpr int L = PacketRays<P>::L;
+          alignas(64) float tf[P];
+          for (int c = 0; c < PacketRays<P>::C; ++c) store<L>(tf + c * L, pk.tfar[c]);
+          const std::uint32_t changed =
+              intersect_leaf_packet<W, P, AnyHit>(blocks, first, count, together_rays, tri, together, tf, hits);
+          if constexpr (AnyHit) {
+            for (std::uint32_t m = changed; m; m = clear_first(m)) tf[first_bit(m)] = -1.0f;
+            done |= changed;
+          }
+          for (int c = 0; c < PacketRays<P>::C; ++c) pk.tfar[c] = load<L>(tf + c * L);
+          per_ray = active & ~together;
+        }
+      }
+      for (std::uint32_t m = per_ray; m; m = clear_first(m)) {
         const int i = first_bit(m);
         const WatertightRay& w = tri_of(i);
         const WatertightRayV<W> wv(w);

@@ -1,0 +1,147 @@
+#pragma once
+// The packet-wide leaf test: one triangle against all active rays of a packet at once, instead of each active ray
+// against the leaf's blocks (Embree's hybrid intersectors do the same for their packet leaves). It pays when many
+// rays of a coherent packet reach the same leaf, as camera rays do.
+//
+// Bitwise the single-ray answer. Every lane repeats, operation by operation, what intersect_block
+// (watertight_simd.hpp) computes for its ray and this triangle: the same shear (the vertex coordinate is broadcast
+// instead of loaded per triangle lane), the same unfused edge functions with the same certainty bound, the same t
+// expression; uncertain lanes go to the scalar reference, like there. Hits are merged one by one with the same tie
+// rule (smaller t, then smaller prim id), and u, v are the same single divisions. This requires the rays to share
+// one axis permutation (kx, ky, kz), which coherent packets do; the others take the per-ray path.
+#include <cstdint>
+
+#include "bvh/triangle_block.hpp"
+#include "math/watertight.hpp"
+#include "query/watertight_simd.hpp"
+#include "simd/vfloat.hpp"
+
+namespace mq::detail::packet_detail {
+
+/// The watertight setups of the packet's rays that share one axis permutation, as SoA vectors.
+template <int P>
+struct PacketTriangleRays {
+  static constexpr int L = std::min(P, simd::max_lanes);
+  static constexpr int C = P / L;
+  using vf = simd::vfloat<L>;
+  vf ox[C], oy[C], oz[C];  ///< origin, permuted
+  vf sx[C], sy[C], sz[C];
+  vf tmin[C];
+  int kx = 0, ky = 1, kz = 2;
+  std::uint32_t rays = 0;  ///< the rays set up here: all share (kx, ky, kz)
+};
+
+/// Fills `out` from the per-ray setups tri[i] of the rays in `candidates` (not empty): those sharing the axis
+/// permutation of the first one.
+template <int P>
+void make_packet_triangle_rays(const WatertightRay* tri, std::uint32_t candidates, PacketTriangleRays<P>& out) {
+  constexpr int L = PacketTriangleRays<P>::L;
+  const WatertightRay& ref = tri[simd::first_bit(candidates)];
+  out.kx = ref.kx, out.ky = ref.ky, out.kz = ref.kz;
+  alignas(64) float v[7][P] = {};
+  out.rays = 0;
+  for (std::uint32_t m = candidates; m; m = simd::clear_first(m)) {
+    const int i = simd::first_bit(m);
+    const WatertightRay& w = tri[i];
+    if (w.kx != ref.kx || w.ky != ref.ky || w.kz != ref.kz) continue;
+    out.rays |= 1u << i;
+    v[0][i] = w.origin[w.kx], v[1][i] = w.origin[w.ky], v[2][i] = w.origin[w.kz];
+    v[3][i] = w.sx, v[4][i] = w.sy, v[5][i] = w.sz, v[6][i] = w.tmin;
+  }
+  for (int c = 0; c < PacketTriangleRays<P>::C; ++c) {
+    out.ox[c] = simd::load<L>(v[0] + c * L), out.oy[c] = simd::load<L>(v[1] + c * L);
+    out.oz[c] = simd::load<L>(v[2] + c * L);
+    out.sx[c] = simd::load<L>(v[3] + c * L), out.sy[c] = simd::load<L>(v[4] + c * L);
+    out.sz[c] = simd::load<L>(v[5] + c * L);
+    out.tmin[c] = simd::load<L>(v[6] + c * L);
+  }
+}
+
+/// Intersects the rays in `rays` (a subset of tr.rays) with the triangles of blocks [first, first + count),
+/// merging into hits[i] by the tie rule; `tfar[i]` is ray i's current upper t bound (its tmax, or its closest hit
+/// so far) and shrinks with new closest hits. AnyHit: a ray stops at its first hit (hits[i].prim set). Returns the
+/// rays whose hit changed.
+template <int W, int P, bool AnyHit>
+std::uint32_t intersect_leaf_packet(const TriangleBlock<W>* blocks, std::uint32_t first, std::uint32_t count,
+                                    const PacketTriangleRays<P>& tr, const WatertightRay* tri, std::uint32_t rays,
+                                    float* tfar, Hit* hits) {
+  using namespace simd;
+  constexpr int L = PacketTriangleRays<P>::L;
+  constexpr int C = PacketTriangleRays<P>::C;
+  using vf = vfloat<L>;
+  const vf zero(0.0f);
+  std::uint32_t changed = 0;
+  for (std::uint32_t b = first; b < first + count && rays; ++b) {
+    const TriangleBlock<W>& block = blocks[b];
+    const float* v0 = block.v0_x;  // v1 = v0 + 3W, v2 = v0 + 6W; axis a of vertex k at v0 + (3k + a) * W
+    for (int j = 0; j < W && rays; ++j) {
+      const std::uint32_t prim = block.prim[j];
+      if (prim == invalid_prim) continue;
+      auto coord = [&](int vertex, int axis) { return vf(v0[(3 * vertex + axis) * W + j]); };
+      const vf p[3][3] = {{coord(0, tr.kx), coord(0, tr.ky), coord(0, tr.kz)},
+                          {coord(1, tr.kx), coord(1, tr.ky), coord(1, tr.kz)},
+                          {coord(2, tr.kx), coord(2, tr.ky), coord(2, tr.kz)}};
+      for (int c = 0; c < C; ++c) {
+        const std::uint32_t lanes = (rays >> (c * L)) & (L == 32 ? ~0u : (1u << L) - 1u);
+        if (lanes == 0) continue;
+        // Mirrors watertight_detail::shear for each vertex.
+        vf x[3], y[3], z[3];
+        for (int k = 0; k < 3; ++k) {
+          const vf ax = p[k][0] - tr.ox[c];
+          const vf ay = p[k][1] - tr.oy[c];
+          z[k] = p[k][2] - tr.oz[c];
+          x[k] = fmadd<L>(-tr.sx[c], z[k], ax);
+          y[k] = fmadd<L>(-tr.sy[c], z[k], ay);
+        }
+        vmask<L> certain = zero == zero;
+        const vf U = watertight_detail::edge<L>(x[2], y[2], x[1], y[1], certain);
+        const vf V = watertight_detail::edge<L>(x[0], y[0], x[2], y[2], certain);
+        const vf Wt = watertight_detail::edge<L>(x[1], y[1], x[0], y[0], certain);
+        const vmask<L> any_neg = (U < zero) | (V < zero) | (Wt < zero);
+        const vmask<L> any_pos = (U > zero) | (V > zero) | (Wt > zero);
+        const vmask<L> same_sign = certain & ~(any_neg & any_pos);
+        const std::uint32_t redo = lanes & ~movemask<L>(certain);
+        if (((movemask<L>(same_sign) & lanes) | redo) == 0) continue;  // the common case: every ray passes beside
+        const vf det = U + V + Wt;
+        const vf T = tr.sz[c] * (U * z[0] + V * z[1] + Wt * z[2]);
+        const vf t = T / det;
+        const vf tf = load<L>(tfar + c * L);
+        std::uint32_t hit = lanes & movemask<L>(same_sign & (det != zero) & (t >= tr.tmin[c]) & (t <= tf));
+        alignas(64) float ts[L], us[L], vs[L], ds[L];
+        store<L>(ts, t), store<L>(us, V), store<L>(vs, Wt), store<L>(ds, det);
+        for (std::uint32_t r = redo; r; r = clear_first(r)) {  // rare: decided by the scalar reference
+          const int l = first_bit(r);
+          const int i = c * L + l;
+          const Vec3 a{block.v0_x[j], block.v0_y[j], block.v0_z[j]};
+          const Vec3 bb{block.v1_x[j], block.v1_y[j], block.v1_z[j]};
+          const Vec3 cc{block.v2_x[j], block.v2_y[j], block.v2_z[j]};
+          TriangleHitT h;
+          if (intersect_watertight(tri[i], a, bb, cc, tfar[i], h)) {
+            hit |= 1u << l;
+            ts[l] = h.t, us[l] = h.u, vs[l] = h.v, ds[l] = 1.0f;
+          }
+        }
+        for (; hit; hit = clear_first(hit)) {
+          const int l = first_bit(hit);
+          const int i = c * L + l;
+          Hit& best = hits[i];
+          if constexpr (AnyHit) {
+            best.prim = prim;
+            rays &= ~(1u << i);
+            changed |= 1u << i;
+          } else if (ts[l] < best.t || (ts[l] == best.t && prim < best.prim)) {
+            best.t = ts[l];
+            best.prim = prim;
+            best.u = us[l] / ds[l];
+            best.v = vs[l] / ds[l];
+            tfar[i] = best.t;
+            changed |= 1u << i;
+          }
+        }
+      }
+    }
+  }
+  return changed;
+}
+
+}  // namespace mq::detail::packet_detail
