@@ -167,3 +167,19 @@ TEST_CASE_TEMPLATE("closest_point: batch equals single queries", T, Width<4>, Wi
     for (std::size_t i = 0; i < pts.size(); ++i) check_same(out[i], s.closest_point(pts[i], 0.2f));
   }
 }
+
+TEST_CASE_TEMPLATE("closest_point: a deep tree equals naive", T, Width<4>, Width<8>) {
+  // Small triangles at geometrically growing distances along x: SAH peels them off a few at a time, so the tree is
+  // deep and the first descent from a point keeps many siblings on the traversal stack.
+  std::vector<Vec3> corners;
+  for (int k = 0; k < 1200; ++k) {
+    const float x = std::pow(1.01f, float(k));
+    const float s = 0.1f * x;
+    for (Vec3 c : {Vec3{x, 0, 0}, Vec3{x + s, 0, 0}, Vec3{x, s, float(k % 3)}}) corners.push_back(c);
+  }
+  const Mesh m = Mesh::from_soup(corners);
+  const Scene s = build_bvh(m, T::value), naive = build_naive(m);
+  CHECK(s.stats().depth >= 10);
+  for (Vec3 p : test::random_points(11, 300, test::bounds(m), 1.2f)) check_same(s.closest_point(p), naive.closest_point(p));
+  for (float x : {0.5f, 3.0f, 1e3f, 1e5f, 1e7f}) check_same(s.closest_point({x, 1.0f, 2.0f}), naive.closest_point({x, 1.0f, 2.0f}));
+}

@@ -3,7 +3,9 @@
 //
 // At each inner node one SIMD test gives the squared distance from the point to all W child boxes; children
 // farther than the current bound are culled, the rest are visited nearest first (the farther ones pushed with
-// their distance, so a popped entry that the shrinking bound has overtaken is skipped without a node fetch).
+// their distance, so a popped entry that the shrinking bound has overtaken is skipped without a node fetch; the
+// order is computed without branches, simd/point_box_order.hpp). The order only affects speed, never the answer:
+// every caller decides candidates with an order-independent rule.
 // Always descending into the nearest child makes the first leaf reached the greedy nearest leaf, which gives a
 // good first radius (fcpw, aggregates/mbvh.inl; Embree's closest_point tutorial does the same with its traverser).
 #include <algorithm>
@@ -16,6 +18,7 @@
 #include "bvh/wide_node.hpp"
 #include "query/closest_stack.hpp"
 #include "simd/point_box_distance.hpp"
+#include "simd/point_box_order.hpp"
 
 namespace mq::detail {
 
@@ -44,43 +47,44 @@ float closest_slack(const WideNode<W>& root, Vec3 p) {
 template <int W, class Leaf>
 void traverse_nearest(std::span<const WideNode<W>> nodes, std::span<const TriangleBlock<W>> blocks, Vec3 p,
                       const float& bound2, Leaf&& leaf) {
+  using V = simd::vfloat<W>;
   struct Entry {
     float d2;
     std::uint32_t ref;
   };
-  SpillStack<Entry, 32 * W> stack;
+  // Room for W children plus the scratch slot W that culled children are written to.
+  SlotStack<Entry, 32 * W, W + 1> stack;
   std::uint32_t ref = ChildRef::make_inner(0);
   for (;;) {
     if (ChildRef::is_leaf(ref)) {
       const std::uint32_t first = ChildRef::first_block(ref), count = ChildRef::block_count(ref);
       for (std::uint32_t k = 0; k < count; ++k) leaf(blocks[first + k]);
     } else {
-      // All W child boxes in one test; keep the ones within the bound, sorted near to far.
+      // All W child boxes in one test; keep the ones within the bound (NaN distances too: never cull on doubt).
       const WideNode<W>& node = nodes[ChildRef::node_index(ref)];
-      const simd::vfloat<W> d2v = point_box_distance2<W>(node, p);
-      std::uint32_t bits = nonempty_children(node) & ~simd::movemask<W>(d2v > simd::vfloat<W>(bound2));
-      alignas(64) float d2[W];
-      simd::store<W>(d2, d2v);
-      Entry hit[W];
-      int n = 0;
-      for (; bits != 0; bits = simd::clear_first(bits)) {
-        const int i = simd::first_bit(bits);
-        Entry e{d2[i], node.child[i]};
-        int j = n++;
-        for (; j > 0 && hit[j - 1].d2 > e.d2; --j) hit[j] = hit[j - 1];  // insertion sort, stable
-        hit[j] = e;
-      }
-      if (n > 0) {
-        // Push the far children (farthest first), descend into the nearest without a push.
-        for (int i = n - 1; i > 0; --i) stack.push(hit[i]);
-        ref = hit[0].ref;
+      const V d2v = point_box_distance2<W>(node, p);
+      const auto hit = simd::as_fmask<W>(simd::load_int<W>(node.child) != simd::vint<W>(-1)) & !(d2v > V(bound2));
+      const std::uint32_t bits = simd::movemask<W>(hit);
+      if (bits != 0) {
+        // Store every child at its near-to-far slot (culled ones in the scratch slot), with no data-dependent
+        // branch; the nearest lands on top and is descended into at once, the others stay pushed with their
+        // distance so that entries the shrinking bound overtakes are skipped without a node fetch.
+        const int n = simd::popcount(bits);
+        alignas(64) std::int32_t slot[W];
+        near_far_slots<W>(d2v, hit, n, slot);
+        alignas(64) float d2[W];
+        simd::store<W>(d2, d2v);
+        Entry* top = stack.slots();
+        for (int i = 0; i < W; ++i) top[slot[i]] = Entry{d2[i], node.child[i]};
+        ref = top[n - 1].ref;
+        stack.advance(std::size_t(n - 1));
         continue;
       }
     }
     // Pop the next entry the bound has not overtaken.
     for (;;) {
       if (stack.empty()) return;
-      Entry e = stack.pop();
+      const Entry e = stack.pop();
       if (!(e.d2 > bound2)) {
         ref = e.ref;
         break;

@@ -1,0 +1,33 @@
+#pragma once
+// Near-to-far order of the hit children of a wide node without data-dependent branches: the closest-point
+// traversal's replacement for an insertion sort, whose compare-and-shift branches mispredicted on about a third of
+// all inner nodes (callgrind --branch-sim: 47 mispredicts per query on armadillo, of 156). Each hit child gets its
+// rank by distance from W broadcast compares, and the rank gives its stack slot directly, in the spirit of the
+// rank-and-scatter child ordering of wide-BVH traversers (tinybvh BVH8_CPU, Embree's sorting networks).
+#include <cstdint>
+
+#include "simd/vfloat.hpp"
+
+namespace mq::detail {
+
+/// Stack slots for the children of one node, far to near. `d2` holds the W child distances (any values, NaN
+/// included), `hit` the children to keep (n = popcount of its bits, n >= 1). Writes slot[i] = n - 1 - rank(i) for
+/// hit lanes, where rank orders the hit lanes by distance (ties by lane index), and slot[i] = W for the others:
+/// slots 0..n-1 receive each hit child exactly once, the nearest in slot n - 1.
+template <int W>
+inline void near_far_slots(const simd::vfloat<W>& d2, const simd::vmask<W>& hit, int n, std::int32_t (&slot)[W]) {
+  static_assert(W <= 16);
+  using VI = simd::vint<W>;
+  const simd::vimask<W> ihit(xsimd::bool_cast(hit));
+  // Unique keys that order like the distances: the float bits (non-negative floats order as integers; the sign
+  // bit is cleared so -0 and negative NaNs cannot sort first) with the lane index in the 4 lowest mantissa bits.
+  // Culled lanes get the largest key, so no hit lane ever counts them.
+  const VI key = simd::select<W>(ihit, (simd::as_int<W>(d2) & VI(0x7FFFFFF0)) | simd::lane_index<W>(), VI(0x7FFFFFFF));
+  alignas(64) std::int32_t k[W];
+  key.store_aligned(k);
+  VI rank(0);
+  for (int j = 0; j < W; ++j) rank = rank + simd::select<W>(VI(k[j]) < key, VI(1), VI(0));
+  simd::select<W>(ihit, VI(n - 1) - rank, VI(W)).store_aligned(slot);
+}
+
+}  // namespace mq::detail
