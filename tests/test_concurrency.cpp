@@ -1,11 +1,15 @@
 // Many threads querying one const scene get exactly the single-thread answers (run under ThreadSanitizer by
-// tools/run.sh sanitize: the test names contain "concurrency").
+// tools/run.sh sanitize: the test names contain "concurrency"). Under TSan the batch API runs on the std::thread
+// executor backend (build/executor.hpp), so TSan checks its parallel paths too, with no suppressions.
 #include <doctest/doctest.h>
 
+#include <algorithm>
 #include <cstring>
 #include <thread>
 #include <vector>
 
+#include "bvh/bvh_scene.hpp"
+#include "kdtree/kdtree_scene.hpp"
 #include "support/scenes.hpp"
 #include "support/structures.hpp"
 
@@ -13,16 +17,25 @@ using namespace mq;
 
 namespace {
 
-// Under ThreadSanitizer only the single-query paths run: Debian's libtbb is not instrumented, so TSan cannot see
-// how TBB hands batch work between threads and reports false races there (see tools/tsan.supp).
-#ifdef __SANITIZE_THREAD__
-constexpr bool check_batch_paths = false;
-#else
-constexpr bool check_batch_paths = true;
-#endif
-
 bool same_hit(const Hit& a, const Hit& b) { return std::memcmp(&a, &b, sizeof(Hit)) == 0; }
 bool same_point(const ClosestPoint& a, const ClosestPoint& b) { return std::memcmp(&a, &b, sizeof(a)) == 0; }
+
+// The structure's arrays as bytes: equal bytes = the same tree.
+std::vector<std::byte> tree_bytes(const Scene& scene) {
+  std::vector<std::byte> out;
+  auto append = [&](auto span) {
+    const auto bytes = std::as_bytes(span);
+    out.insert(out.end(), bytes.begin(), bytes.end());
+  };
+  if (const auto* b8 = dynamic_cast<const detail::BvhScene<8>*>(&scene.impl())) {
+    append(std::span(b8->arrays().nodes)), append(std::span(b8->arrays().blocks));
+  } else if (const auto* b4 = dynamic_cast<const detail::BvhScene<4>*>(&scene.impl())) {
+    append(std::span(b4->arrays().nodes)), append(std::span(b4->arrays().blocks));
+  } else if (const auto* kd = dynamic_cast<const detail::KdTreeScene*>(&scene.impl())) {
+    append(std::span(kd->arrays().nodes)), append(std::span(kd->arrays().prim_indices));
+  }
+  return out;
+}
 
 }  // namespace
 
@@ -50,7 +63,7 @@ TEST_CASE("concurrency: threads sharing one scene get the single-thread answers"
       threads.emplace_back([&, t] {
         int bad = 0;
         // Half the threads use single queries, half the (internally parallel) batch API.
-        if (t % 2 == 0 || !check_batch_paths) {
+        if (t % 2 == 0) {
           for (std::size_t i = 0; i < rays.size(); ++i) {
             bad += !same_hit(scene.intersect(rays[i]), expected_hits[i]);
             bad += (scene.occluded(rays[i]) ? 1 : 0) != expected_occluded[i];
@@ -74,5 +87,34 @@ TEST_CASE("concurrency: threads sharing one scene get the single-thread answers"
     }
     for (auto& th : threads) th.join();
     for (int t = 0; t < thread_count; ++t) CHECK(mismatches[t] == 0);
+  }
+}
+
+// Small enough for ThreadSanitizer, large enough for every parallel path of the builders: parallel binning
+// (>= 65536 references), parallel subtree tasks (>= 4096), the KD-tree's parallel_invoke (>= 8192).
+TEST_CASE("concurrency: parallel builds, several at once, give the one-thread tree") {
+  const Mesh meshes[] = {test::random_soup(31, 70000, 1.0f, {}, 0.02f), test::sphere(64, 128, 1.0f, {}, 0.02f, 3)};
+  for (const Mesh& mesh : meshes) {
+    for (const auto& config : test::all_structures()) {
+      if (config.options.structure != Structure::bvh && config.options.structure != Structure::kdtree) continue;
+      if (config.options.structure == Structure::kdtree && mesh.triangle_count() > 20000) continue;  // slow to build
+      CAPTURE(config.name);
+      BuildOptions one = config.options;
+      one.threads = 1;
+      const std::vector<std::byte> want = tree_bytes(Scene::build(mesh, one));
+      REQUIRE(!want.empty());
+      // Two builders at once, each on its own thread count, each internally parallel.
+      constexpr int builders = 2;
+      std::vector<std::vector<std::byte>> got(builders);
+      std::vector<std::thread> threads;
+      for (int b = 0; b < builders; ++b)
+        threads.emplace_back([&, b] {
+          BuildOptions o = config.options;
+          o.threads = 2 + b;
+          got[b] = tree_bytes(Scene::build(mesh, o));
+        });
+      for (auto& th : threads) th.join();
+      for (int b = 0; b < builders; ++b) CHECK(got[b] == want);
+    }
   }
 }

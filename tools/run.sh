@@ -63,15 +63,24 @@ sanitizer_build() {
   cmake --build "$dir" -j "$jobs" --target meshquery_tests
 }
 
+# The tests run under TSan (the full suite would take too long there): the executor's, and the concurrency tests
+# (threads sharing one scene, single and batch queries; parallel builds, several at once, of BVH4/8 and KD-tree
+# sized to reach every parallel path). MQ_TSAN_TESTS overrides the filter, e.g. to add the bigger determinism
+# tests: MQ_TSAN_TESTS='*concurren*,executor*,*determinis*,*identical for 1 and 2 threads*' (about 3 more minutes).
+tsan_tests="${MQ_TSAN_TESTS:-*concurren*,executor*}"
+
 cmd_sanitize() {
   local asan_dir="${MQ_ASAN_DIR:-$root/build-asan}" tsan_dir="${MQ_TSAN_DIR:-$root/build-tsan}"
   sanitizer_build "$asan_dir" "address;undefined"
   log "running the test suite under ASan + UBSan"
   ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
     "$asan_dir/tests/meshquery_tests" --no-intro --minimal
+  # Under TSan the engine's executor runs on plain std::thread instead of (uninstrumented) TBB, so TSan sees every
+  # hand-over and needs no suppressions (engine/src/build/executor.hpp).
   sanitizer_build "$tsan_dir" "thread"
-  log "running the concurrency tests under TSan"
-  TSAN_OPTIONS="halt_on_error=1 suppressions=$root/tools/tsan.supp" "$tsan_dir/tests/meshquery_tests" --no-intro --minimal --test-case='*concurren*'
+  log "running the concurrency and executor tests under TSan"
+  TSAN_OPTIONS="halt_on_error=1 second_deadlock_stack=1" "$tsan_dir/tests/meshquery_tests" --no-intro --minimal \
+    --test-case="$tsan_tests"
 }
 
 cmd_fuzz() {
