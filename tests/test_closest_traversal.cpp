@@ -1,16 +1,21 @@
-// The building blocks of the closest-point traversal: the branch-free near-to-far child order and the slot stack
-// it writes into (including its move from inline storage to the heap, which real trees rarely reach).
+// The building blocks of the closest-point traversal: the branch-free near-to-far child order, the slot stack it
+// writes into (including its move from inline storage to the heap, which real trees rarely reach), and the SIMD
+// point-triangle filter's error bound at every scale.
 #include <doctest/doctest.h>
 
 #include <algorithm>
+#include <cfloat>
 #include <cmath>
 #include <cstdint>
 #include <limits>
 #include <numeric>
 #include <vector>
 
+#include "bvh/triangle_block.hpp"
+#include "math/closest_triangle.hpp"
 #include "query/closest_stack.hpp"
 #include "simd/point_box_order.hpp"
+#include "simd/point_triangle_distance.hpp"
 #include "support/scenes.hpp"
 
 namespace {
@@ -80,4 +85,106 @@ TEST_CASE("closest traversal: SlotStack keeps its entries when it moves to the h
     want.pop_back();
   }
   CHECK(stack.empty());
+}
+
+namespace {
+
+/// Fills lane i of a block with triangle t.
+template <int W>
+void set_lane(TriangleBlock<W>& b, int i, const mq::Triangle& t, std::uint32_t prim) {
+  b.v0_x[i] = t.v0.x, b.v0_y[i] = t.v0.y, b.v0_z[i] = t.v0.z;
+  b.v1_x[i] = t.v1.x, b.v1_y[i] = t.v1.y, b.v1_z[i] = t.v1.z;
+  b.v2_x[i] = t.v2.x, b.v2_y[i] = t.v2.y, b.v2_z[i] = t.v2.z;
+  b.prim[i] = prim;
+}
+
+float max_abs(mq::Vec3 a) { return std::fmax(std::fabs(a.x), std::fmax(std::fabs(a.y), std::fabs(a.z))); }
+
+}  // namespace
+
+TEST_CASE_TEMPLATE("closest traversal: the SIMD triangle distance stays within the slack at every scale", T, Width<4>,
+                   Width<8>) {
+  // The traversal culls with the SIMD distance plus a slack of 1024 ulp of the coordinate magnitude; the answer is
+  // exact only if the SIMD distance never exceeds the double reference by more than that. Checked on ordinary,
+  // sliver and degenerate triangles, points on, near and far, from 1e-30 to 1e18 (the plane terms once overflowed
+  // float for triangles beyond ~1e6 across and the kernel then overestimated by the triangle's size).
+  constexpr int W = T::value;
+  mq::test::Rng rng(7);
+  int checked = 0;
+  for (float scale : {1e-30f, 1e-20f, 1e-12f, 1e-6f, 1e-2f, 1.0f, 1e3f, 1e6f, 1e9f, 1e12f, 1e15f, 1e18f}) {
+    for (float offset : {0.0f, 1e3f}) {
+      CAPTURE(scale);
+      CAPTURE(offset);
+      for (int trial = 0; trial < 300; ++trial) {
+        TriangleBlock<W> blk{};
+        mq::Triangle tri[W];
+        const mq::Vec3 o{offset * scale, -0.5f * offset * scale, 0.25f * offset * scale};
+        for (int i = 0; i < W; ++i) {
+          auto corner = [&] { return o + mq::Vec3{rng.uniform(-1, 1), rng.uniform(-1, 1), rng.uniform(-1, 1)} * scale; };
+          mq::Triangle t{corner(), corner(), corner()};
+          const int kind = int(rng.below(4));
+          if (kind == 1) t.v2 = t.v0 + (t.v1 - t.v0) * rng.uniform(0, 1) + mq::Vec3{0, 1e-6f * scale, 0};  // sliver
+          if (kind == 2) t.v1 = t.v0;                                                                         // a = b
+          if (kind == 3) t.v2 = t.v0 + (t.v1 - t.v0) * 2.0f;                                                  // collinear
+          tri[i] = t;
+          set_lane(blk, i, t, std::uint32_t(i));
+        }
+        mq::Vec3 p;
+        const int where = int(rng.below(3));
+        const mq::Triangle& t0 = tri[rng.below(W)];
+        const mq::Vec3 on = t0.v0 + (t0.v1 - t0.v0) * 0.3f + (t0.v2 - t0.v0) * 0.3f;
+        if (where == 0) p = on;
+        if (where == 1) p = on + rng.direction() * (1e-3f * scale);
+        if (where == 2) p = o + rng.direction() * (rng.uniform(1, 100) * scale);
+        alignas(64) float d2[W];
+        simd::store<W>(d2, point_triangle_distance2<W>(blk, p));
+        for (int i = 0; i < W; ++i) {
+          CAPTURE(i);
+          const TrianglePointD r = closest_point_on_triangle_d(DVec3(p), DVec3(tri[i].v0), DVec3(tri[i].v1), DVec3(tri[i].v2));
+          const float m = std::fmax(max_abs(p), std::fmax(max_abs(tri[i].v0), std::fmax(max_abs(tri[i].v1), max_abs(tri[i].v2))));
+          const double slack = 1024.0 * FLT_EPSILON * m + 0x1p-60;  // closest_slack
+          REQUIRE_FALSE(std::isnan(d2[i]));
+          if (std::isinf(d2[i])) {
+            CHECK(r.dist2 > 0.99 * FLT_MAX);  // only squared distances beyond float's range
+          } else {
+            CHECK(std::sqrt(double(d2[i])) <= std::sqrt(r.dist2) + slack);
+          }
+          ++checked;
+        }
+      }
+    }
+  }
+  CHECK(checked == 12 * 2 * 300 * W);
+}
+
+TEST_CASE_TEMPLATE("closest traversal: bvh equals naive on huge and tiny meshes", T, Width<4>, Width<8>) {
+  auto check_mesh = [](const mq::Mesh& m, const std::vector<mq::Vec3>& pts) {
+    const mq::Scene bvh = mq::Scene::build(m, {.structure = mq::Structure::bvh, .width = T::value});
+    const mq::Scene naive = mq::Scene::build(m, {.structure = mq::Structure::naive});
+    for (mq::Vec3 p : pts) {
+      CAPTURE(p.x);
+      const mq::ClosestPoint a = bvh.closest_point(p), b = naive.closest_point(p);
+      CHECK(a.prim == b.prim);
+      CHECK(a.distance == b.distance);
+    }
+  };
+  for (float scale : {1e-25f, 1e-12f, 1e8f, 1e12f, 1e17f}) {
+    CAPTURE(scale);
+    const mq::Mesh m = mq::test::random_soup(31, 400, scale, {scale, -2 * scale, 0.5f * scale}, 0.2f);
+    check_mesh(m, mq::test::random_points(32, 300, mq::test::bounds(m), 0.5f));
+  }
+  // Nearly flat triangles from 1 to 8e12 across along x, points just above them: the case that showed the overflow
+  // (the kernel then returned an edge distance ~1e10 for a point 0.5 above a triangle, and the BVH culled it).
+  std::vector<mq::Vec3> corners;
+  for (int k = 0; k < 1500; ++k) {
+    const float x = std::pow(1.02f, float(k)), s = 0.1f * x;
+    for (mq::Vec3 c : {mq::Vec3{x, 0, 0}, mq::Vec3{x + s, 0, 0}, mq::Vec3{x, s, float(k % 3)}}) corners.push_back(c);
+  }
+  mq::test::Rng rng(5);
+  std::vector<mq::Vec3> pts;
+  for (int i = 0; i < 400; ++i) {
+    const float x = std::pow(1.02f, rng.uniform(0, 1500));
+    pts.push_back({x * rng.uniform(0.9f, 1.2f), x * rng.uniform(-0.1f, 0.2f), rng.uniform(-1, 3)});
+  }
+  check_mesh(mq::Mesh::from_soup(corners), pts);
 }

@@ -28,7 +28,9 @@ namespace mq::detail {
 /// coordinate magnitude m; the float triangle kernel overestimates most on slivers seen from off their plane (its
 /// inside test flips, leaving an edge distance up to half the sliver's height): at most 172 ulp * m over 1.2M
 /// stress cases (slivers of relative height 1e-7..1, scales 1e-2..1e4, offsets 1e4). The slack is 1024 ulp * m
-/// (1.2e-4 m), which costs nothing measurable: typical query distances are far larger.
+/// (1.2e-4 m), which costs nothing measurable: typical query distances are far larger. The absolute term 2^-60
+/// (~8.7e-19) keeps every squared bound a normal float: squared distances below ~1e-38 are subnormal and lose
+/// their relative precision, so distances under ~1e-19 are never culled and the reference decides them.
 template <int W>
 float closest_slack(const WideNode<W>& root, Vec3 p) {
   using V = simd::vfloat<W>;
@@ -39,7 +41,7 @@ float closest_slack(const WideNode<W>& root, Vec3 p) {
                             simd::abs<W>(simd::load<W>(root.hi_z)));
   const float box = simd::reduce_max<W>(simd::select<W>(valid, simd::max<W>(lo, hi), V(0.0f)));
   const float m = std::max({std::fabs(p.x), std::fabs(p.y), std::fabs(p.z), box});
-  return 1024.0f * FLT_EPSILON * m + FLT_MIN;
+  return 1024.0f * FLT_EPSILON * m + 0x1p-60f;
 }
 
 /// Visits, nearest first, every leaf block whose box is within sqrt(bound2) of p; `bound2` may shrink while

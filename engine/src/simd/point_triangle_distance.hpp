@@ -4,8 +4,14 @@
 // three edge segments, unless the point projects inside a non-degenerate triangle, where it is the distance to the
 // plane. A zero-length edge degenerates to its endpoint and a zero-area triangle (coincident or collinear corners)
 // to its edges, so there is no 0/0 anywhere (the textbook region method of Ericson, Real-Time Collision Detection
-// 5.1.5, divides by zero on exactly these inputs). Finite input gives a finite or +inf result; NaN only when
-// squares overflow float (coordinates beyond ~1e19): callers treat NaN lanes as "maybe closer".
+// 5.1.5, divides by zero on exactly these inputs).
+// Scale: the plane terms are of degree 4 to 6 in the coordinates (n = ab x ac, (p - a).n squared), which overflow
+// float for triangles beyond ~1e6 across and underflow below ~1e-6: the inside test then failed and the kernel
+// returned an edge distance far above the true one, so the BVH culled the right answer (found with 1e11-sized
+// triangles). So each lane works on its edge and corner-to-point vectors scaled by the power of two that brings the
+// largest of them to [1, 2): exact, so wherever the unscaled arithmetic stayed in range the result is bitwise the
+// same, and everywhere else the rounding behaves as at unit scale. Finite input gives a finite or +inf result
+// (+inf only when the squared distance itself exceeds float, distances beyond ~1.8e19).
 // This is a filter: callers decide with the scalar reference (geometry.hpp), so its rounding only needs to stay
 // within the traversal's slack.
 #include "bvh/triangle_block.hpp"
@@ -30,21 +36,48 @@ inline simd::vfloat<W> segment_distance2(const simd::vfloat<W>& dx, const simd::
 }
 }  // namespace lanes
 
+namespace lanes {
+/// 2^-e for each lane, where 2^e <= m < 2^(e+1) (m >= 0 finite; m below the smallest normal float counts as it).
+template <int W>
+inline simd::vfloat<W> inverse_power_of_two(const simd::vfloat<W>& m) {
+  using VI = simd::vint<W>;
+  const VI e = (simd::as_int<W>(m) >> 23) & VI(0xFF);                // biased exponent (0 for zero and subnormals)
+  const VI inv = xsimd::max(VI(254) - xsimd::max(e, VI(1)), VI(1));  // biased exponent of 2^-e, kept normal
+  return simd::as_float<W>(inv << 23);
+}
+}  // namespace lanes
+
 /// Lane i: squared distance from p to triangle i of the block (padding lanes: their copied lane-0 triangle).
 template <int W>
 inline simd::vfloat<W> point_triangle_distance2(const TriangleBlock<W>& b, Vec3 p) {
   using V = simd::vfloat<W>;
+  using simd::abs;
   using simd::load;
+  using simd::max;
   const V px(p.x), py(p.y), pz(p.z), zero(0.0f), one(1.0f);
   const V ax = load<W>(b.v0_x), ay = load<W>(b.v0_y), az = load<W>(b.v0_z);
   const V bx = load<W>(b.v1_x), by = load<W>(b.v1_y), bz = load<W>(b.v1_z);
   const V cx = load<W>(b.v2_x), cy = load<W>(b.v2_y), cz = load<W>(b.v2_z);
-  const V abx = bx - ax, aby = by - ay, abz = bz - az;
-  const V bcx = cx - bx, bcy = cy - by, bcz = cz - bz;
-  const V cax = ax - cx, cay = ay - cy, caz = az - cz;
-  const V apx = px - ax, apy = py - ay, apz = pz - az;
-  const V bpx = px - bx, bpy = py - by, bpz = pz - bz;
-  const V cpx = px - cx, cpy = py - cy, cpz = pz - cz;
+  V abx = bx - ax, aby = by - ay, abz = bz - az;
+  V bcx = cx - bx, bcy = cy - by, bcz = cz - bz;
+  V cax = ax - cx, cay = ay - cy, caz = az - cz;
+  V apx = px - ax, apy = py - ay, apz = pz - az;
+  V bpx = px - bx, bpy = py - by, bpz = pz - bz;
+  V cpx = px - cx, cpy = py - cy, cpz = pz - cz;
+  // Lanes whose differences are not all within [2^-16, 2^16] of unit size (the degree-6 plane terms would leave
+  // float's range) are scaled by s = 2^-e, their largest difference then in [1, 4). Exact (a power of two), so
+  // lanes in range give bitwise the same result scaled or not, and the rare scaled path only costs when taken.
+  const V big = max<W>(max<W>(max<W>(max<W>(abs<W>(abx), abs<W>(aby)), max<W>(abs<W>(abz), abs<W>(cax))),
+                              max<W>(max<W>(abs<W>(cay), abs<W>(caz)), max<W>(abs<W>(apx), abs<W>(apy)))),
+                       abs<W>(apz));
+  V inv(1.0f);
+  if (simd::movemask<W>((big > V(65536.0f)) | (big < V(1.0f / 65536.0f))) != 0) {
+    const V s = lanes::inverse_power_of_two<W>(big);
+    inv = one / s;
+    abx = abx * s, aby = aby * s, abz = abz * s, bcx = bcx * s, bcy = bcy * s, bcz = bcz * s;
+    cax = cax * s, cay = cay * s, caz = caz * s, apx = apx * s, apy = apy * s, apz = apz * s;
+    bpx = bpx * s, bpy = bpy * s, bpz = bpz * s, cpx = cpx * s, cpy = cpy * s, cpz = cpz * s;
+  }
   // The three edges.
   const V e = simd::min<W>(simd::min<W>(lanes::segment_distance2<W>(apx, apy, apz, abx, aby, abz),
                                         lanes::segment_distance2<W>(bpx, bpy, bpz, bcx, bcy, bcz)),
@@ -58,7 +91,9 @@ inline simd::vfloat<W> point_triangle_distance2(const TriangleBlock<W>& b, Vec3 
   const V pn = apx * nx + apy * ny + apz * nz;
   const auto inside = (nn > zero) & (s1 >= zero) & (s2 >= zero) & (s3 >= zero);
   const V plane = (pn * pn) / simd::select<W>(inside, nn, one);
-  return simd::select<W>(inside, simd::min<W>(plane, e), e);
+  const V d2 = simd::select<W>(inside, simd::min<W>(plane, e), e);
+  // Back to the input scale: d2 / s^2, in two exact steps (1/s^2 alone may not be representable).
+  return d2 * inv * inv;
 }
 
 }  // namespace mq::detail
