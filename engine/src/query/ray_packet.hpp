@@ -12,6 +12,10 @@
 // - When few rays remain active in a subtree (at most `packet_switch_threshold<P>`: Embree switches at about 7
 //   of 8 and 14 of 16), each of them finishes that subtree with the single-ray kernel. Leaves are intersected per
 //   active ray with the single-ray block test, so every hit is bitwise the single-ray one.
+// - Frustum culling (packet_frustum.hpp): when the packet's rays share an octant, one W-wide conservative test per
+//   node skips the children no ray can enter before the per-ray tests run.
+// - Leaves reached by many rays sharing an axis permutation are tested triangle by triangle against all of them
+//   at once (packet_leaf.hpp), bitwise like the per-ray block test used for the others.
 // - Rays the fast box form cannot represent (NodeRay::robust) and invalid rays never join a packet.
 // - Setup is SIMD over the rays; a ray's watertight setup is made when it first reaches a leaf.
 #include <algorithm>
@@ -20,6 +24,7 @@
 #include <span>
 
 #include "bvh/bvh_scene.hpp"
+#include "query/packet_frustum.hpp"
 #include "query/packet_leaf.hpp"
 #include "query/ray_node_test.hpp"
 #include "query/ray_single.hpp"
@@ -216,7 +221,9 @@ bool trace_packet(const BvhArrays<W>& bvh, std::span<const Ray> rays, Hit* hits)
   bool together_ready = false;
   // A ray's hit changed: shrink its interval (closest hit) or retire it (any hit).
   std::uint32_t done = 0;
+  bool tfar_changed = false;  // some ray's upper bound shrank since tfar_max was computed
   auto hit_changed = [&](int i) {
+    tfar_changed = true;
     if constexpr (AnyHit) {
       done |= 1u << i;
       set_tfar<P>(pk, i, -1.0f);
@@ -224,6 +231,19 @@ bool trace_packet(const BvhArrays<W>& bvh, std::span<const Ray> rays, Hit* hits)
       set_tfar<P>(pk, i, hits[i].t);
     }
   };
+
+  // The packet's frustum (packet_frustum.hpp) and the largest current upper t bound of its rays.
+  constexpr int L = PacketRays<P>::L;
+  PacketFrustum<W> frustum;
+  float tfar_max = -inf;
+  make_packet_frustum<W>(pk, packet, frustum);
+  auto refresh_tfar_max = [&] {
+    alignas(64) float t1[P];
+    for (int c = 0; c < PacketRays<P>::C; ++c) store<L>(t1 + c * L, pk.tfar[c]);
+    tfar_max = -inf;
+    for (std::uint32_t m = packet; m; m = clear_first(m)) tfar_max = std::max(tfar_max, t1[first_bit(m)]);
+  };
+  refresh_tfar_max();
 
   const WideNode<W>* nodes = bvh.nodes.data();
   const TriangleBlock<W>* blocks = bvh.blocks.data();
@@ -246,7 +266,13 @@ bool trace_packet(const BvhArrays<W>& bvh, std::span<const Ray> rays, Hit* hits)
       const WideNode<W>& node = nodes[ChildRef::node_index(cur)];
       if (sp + W > packet_stack_capacity<W>) return false;
       const int first_entry = sp;
-      for (int k = 0; k < W; ++k) {
+      if (tfar_changed) {
+        refresh_tfar_max();
+        tfar_changed = false;
+      }
+      const std::uint32_t candidates = frustum.usable ? frustum_children<W>(node, frustum, tfar_max) : (1u << W) - 1u;
+      for (std::uint32_t cm = candidates; cm; cm = clear_first(cm)) {
+        const int k = first_bit(cm);
         if (ChildRef::is_empty(node.child[k])) continue;
         PacketEntry<P>& e = stack[sp];
         const std::uint32_t m = intersect_child<W, P>(node, k, pk, e.t) & active;
@@ -290,7 +316,6 @@ bool trace_packet(const BvhArrays<W>& bvh, std::span<const Ray> rays, Hit* hits)
         }
         const std::uint32_t together = active & together_rays.rays;
         if (popcount(together) >= packet_leaf_min_rays<P>) {
-          constexpr int L = PacketRays<P>::L;
           alignas(64) float tf[P];
           for (int c = 0; c < PacketRays<P>::C; ++c) store<L>(tf + c * L, pk.tfar[c]);
           const std::uint32_t changed =
@@ -300,6 +325,7 @@ bool trace_packet(const BvhArrays<W>& bvh, std::span<const Ray> rays, Hit* hits)
             done |= changed;
           }
           for (int c = 0; c < PacketRays<P>::C; ++c) pk.tfar[c] = load<L>(tf + c * L);
+          tfar_changed = tfar_changed || changed != 0;
           per_ray = active & ~together;
         }
       }

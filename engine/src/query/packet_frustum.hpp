@@ -1,0 +1,106 @@
+#pragma once
+// Frustum culling for ray packets: one W-wide test per node decides which children no ray of the packet can
+// enter, so the per-ray box tests (P rays per child) run only on the others (Embree's coherent packet traversal,
+// kernels/bvh/bvh_intersector_hybrid.cpp with common/frustum.h, does the same). Needs every ray of the packet to
+// point into one octant, so the near and far planes of each axis are the same for all of them.
+//
+// Conservative, never culling a child that some ray's own (widened) box test would accept. For axis a, ray i's
+// near-plane distance is tn_i = fl(p * r_i - c_i) (one rounding; r = 1/d, c = org/d plus the near pad). Over the
+// packet, p * r_i - c_i >= min(p * r_min, p * r_max) - c_max exactly, because it is linear in r_i. That bound is
+// evaluated in float with rounding errors below 2^-22 of mag = max(|p r_min|, |p r_max|) + max|c|, and lowered by
+// 2^-20 mag; the far-plane bound mirrors it. The ray's test then widens its entry and exit distances by 2^-20 of
+// their size; the packet bounds are widened by 2^-19 of theirs, which covers that (the widening is monotone). A NaN
+// anywhere (overflowing products) keeps the child.
+#include <cstdint>
+
+#include "bvh/wide_node.hpp"
+#include "simd/vfloat.hpp"
+
+namespace mq::detail::packet_detail {
+
+/// Per-axis bounds of a packet's rays, W lanes wide (broadcast).
+template <int W>
+struct PacketFrustum {
+  using vf = simd::vfloat<W>;
+  vf r_min[3], r_max[3];           ///< min / max of 1/d over the rays
+  vf cn_max[3], cn_abs[3];         ///< max and max |.| of the near-plane constants
+  vf cf_min[3], cf_abs[3];         ///< min and max |.| of the far-plane constants
+  vf tmin;                         ///< smallest tmin of the rays
+  int near_off[3], far_off[3];     ///< float offsets of the near / far plane arrays in a WideNode<W>
+  bool usable = false;             ///< false: the rays do not share an octant (no culling)
+};
+
+// GCC 12 bug 105593 (see simd/vfloat.hpp): its 16-lane reductions, inlined here, trip -W(maybe-)uninitialized.
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+#pragma GCC diagnostic ignored "-Wuninitialized"
+#endif
+/// Builds the frustum of the rays in `rays` (bit i = ray i, not empty) of a packet `pk` (PacketRays<P>: SoA
+/// vectors rdir, c_lo, c_hi, tmin of L lanes, C of them), with masked SIMD reductions.
+template <int W, class Packet>
+void make_packet_frustum(const Packet& pk, std::uint32_t rays, PacketFrustum<W>& f) {
+  using namespace simd;
+  constexpr int L = Packet::L, C = Packet::C;
+  using vl = vfloat<L>;
+  using vf = vfloat<W>;
+  f.usable = false;
+  const vl pinf(inf), ninf(-inf), zero(0.0f);
+  vl tmin_min = pinf;
+  for (int a = 0; a < 3; ++a) {
+    vl r_min = pinf, r_max = ninf, cn_max = ninf, cn_abs = zero, cf_min = pinf, cf_abs = zero;
+    std::uint32_t negative = 0;
+    for (int c = 0; c < C; ++c) {
+      const std::uint32_t bits = (rays >> (c * L)) & (L == 32 ? ~0u : (1u << L) - 1u);
+      const vmask<L> in = mask_from_bits<L>(bits);
+      const vl r = pk.rdir[a][c];
+      const std::uint32_t neg_bits = sign_bits<L>(r) & bits;
+      negative |= neg_bits << (c * L);
+      const vmask<L> neg = mask_from_bits<L>(neg_bits);
+      const vl cn = select<L>(neg, pk.c_hi[a][c], pk.c_lo[a][c]), cf = select<L>(neg, pk.c_lo[a][c], pk.c_hi[a][c]);
+      r_min = min<L>(r_min, select<L>(in, r, pinf)), r_max = max<L>(r_max, select<L>(in, r, ninf));
+      cn_max = max<L>(cn_max, select<L>(in, cn, ninf)), cn_abs = max<L>(cn_abs, select<L>(in, abs<L>(cn), zero));
+      cf_min = min<L>(cf_min, select<L>(in, cf, pinf)), cf_abs = max<L>(cf_abs, select<L>(in, abs<L>(cf), zero));
+      if (a == 0) tmin_min = min<L>(tmin_min, select<L>(in, pk.tmin[c], pinf));
+    }
+    if (negative != 0 && negative != rays) return;  // mixed octants
+    const bool neg = negative != 0;
+    f.near_off[a] = (neg ? 3 + a : a) * W;
+    f.far_off[a] = (neg ? a : 3 + a) * W;
+    f.r_min[a] = vf(reduce_min<L>(r_min)), f.r_max[a] = vf(reduce_max<L>(r_max));
+    f.cn_max[a] = vf(reduce_max<L>(cn_max)), f.cn_abs[a] = vf(reduce_max<L>(cn_abs));
+    f.cf_min[a] = vf(reduce_min<L>(cf_min)), f.cf_abs[a] = vf(reduce_max<L>(cf_abs));
+  }
+  f.tmin = vf(reduce_min<L>(tmin_min));
+  f.usable = true;
+}
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC diagnostic pop
+#endif
+
+/// The children of `node` that some ray of the frustum may enter within [tmin, tfar_max] (tfar_max: the largest
+/// current upper bound of the rays). Empty children may be included (their references say so).
+template <int W>
+inline std::uint32_t frustum_children(const WideNode<W>& node, const PacketFrustum<W>& f, float tfar_max) {
+  using namespace simd;
+  using vf = vfloat<W>;
+  const float* base = node.lo_x;
+  const vf slack(1.0f / (1 << 20)), widen(1.0f / (1 << 19));
+  vf lo = f.tmin, hi(tfar_max);
+  for (int a = 0; a < 3; ++a) {
+    const vf pn = load<W>(base + f.near_off[a]), pf = load<W>(base + f.far_off[a]);
+    const vf n1 = pn * f.r_min[a], n2 = pn * f.r_max[a];
+    const vf near = min<W>(n1, n2) - f.cn_max[a];
+    const vf near_mag = max<W>(abs<W>(n1), abs<W>(n2)) + f.cn_abs[a];
+    const vf f1 = pf * f.r_min[a], f2 = pf * f.r_max[a];
+    const vf far = max<W>(f1, f2) - f.cf_min[a];
+    const vf far_mag = max<W>(abs<W>(f1), abs<W>(f2)) + f.cf_abs[a];
+    lo = max<W>(lo, fmadd<W>(-near_mag, slack, near));
+    hi = min<W>(hi, fmadd<W>(far_mag, slack, far));
+  }
+  lo = fmadd<W>(-abs<W>(lo), widen, lo);
+  hi = fmadd<W>(abs<W>(hi), widen, hi);
+  return ~movemask<W>(lo > hi) & ((1u << W) - 1u);  // NaN compares false: kept
+}
+
+}  // namespace mq::detail::packet_detail
