@@ -32,6 +32,15 @@ std::uint32_t candidate_lanes(const TriangleBlock<W>& blk, Vec3 p, float bound2,
   return ~(simd::movemask<W>(d > simd::vfloat<W>(bound2)) | padding) & ((1u << W) - 1u);
 }
 
+/// The lane of `bits` (not empty) with the smallest d2 (the first such; the first lane of bits when NaNs hide it).
+template <int W>
+int nearest_lane(const float (&d2)[W], std::uint32_t bits) {
+  using V = simd::vfloat<W>;
+  const V masked = simd::select<W>(simd::mask_from_bits<W>(bits), simd::load<W>(d2), V(inf));
+  const std::uint32_t at_min = simd::movemask<W>(masked == V(simd::reduce_min<W>(masked))) & bits;
+  return simd::first_bit(at_min != 0 ? at_min : bits);
+}
+
 template <int W>
 Triangle lane_triangle(const TriangleBlock<W>& blk, int i) {
   return {{blk.v0_x[i], blk.v0_y[i], blk.v0_z[i]}, {blk.v1_x[i], blk.v1_y[i], blk.v1_z[i]},
@@ -68,15 +77,26 @@ ClosestPoint closest_eager(const BvhArrays<W>& a, Vec3 p, float max_dist, float 
   Best best;
   float bound = max_dist + slack;
   float bound2 = bound * bound;
+  auto decide = [&](const TriangleBlock<W>& blk, int i) {
+    if (best.offer(blk, i, pd)) {
+      bound = std::min(max_dist, float(std::sqrt(best.r.dist2))) + slack;
+      bound2 = bound * bound;
+    }
+  };
   traverse_nearest<W>(a.nodes, a.blocks, p, bound2, [&](const TriangleBlock<W>& blk) {
     alignas(64) float d2[W];
-    for (std::uint32_t bits = candidate_lanes(blk, p, bound2, d2); bits != 0; bits = simd::clear_first(bits)) {
+    std::uint32_t bits = candidate_lanes(blk, p, bound2, d2);
+    if (bits == 0) return;
+    if (simd::clear_first(bits) != 0) {
+      // Several candidates: decide the nearest first, so that the bound it sets spares the reference for the
+      // others (armadillo, uniform points: 11.7 -> ~10 reference calls per query).
+      const int i = nearest_lane<W>(d2, bits);
+      decide(blk, i);
+      bits &= ~(1u << i);
+    }
+    for (; bits != 0; bits = simd::clear_first(bits)) {
       const int i = simd::first_bit(bits);
-      if (d2[i] > bound2) continue;  // overtaken by a lane of this block
-      if (best.offer(blk, i, pd)) {
-        bound = std::min(max_dist, float(std::sqrt(best.r.dist2))) + slack;
-        bound2 = bound * bound;
-      }
+      if (!(d2[i] > bound2)) decide(blk, i);  // else overtaken by a lane of this block
     }
   });
   return best.result(max_dist);
