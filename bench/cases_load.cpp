@@ -51,8 +51,9 @@ void check_loaded(const std::string& name, const std::string& scene, const mq::S
   record_check(name + " vs the built tree", c.checked, c.mismatches, c.detail);
 }
 
-std::string add_load_case(const std::string& scene, mq::LoadMode mode) {
-  const std::string name = case_name("load", scene, mode == mq::LoadMode::mmap ? "mq.bvh8.mmap" : "mq.bvh8.memory", 1);
+std::string add_load_case(const std::string& scene, mq::LoadMode mode, int threads) {
+  const std::string name =
+      case_name("load", scene, mode == mq::LoadMode::mmap ? "mq.bvh8.mmap" : "mq.bvh8.memory", threads);
   add_case(name, [=](benchmark::State& st) {
     std::string error;
     std::string path;
@@ -60,7 +61,7 @@ std::string add_load_case(const std::string& scene, mq::LoadMode mode) {
     if (path.empty()) return st.SkipWithError(("meshquery: " + error).c_str());
     std::optional<mq::Scene> loaded;
     if (!try_mq(st, [&] {
-          loaded = mq::load_scene(path, mode);
+          loaded = mq::load_scene(path, mode, threads);
           check_loaded(name, scene, *loaded);
         }))
       return;
@@ -68,7 +69,7 @@ std::string add_load_case(const std::string& scene, mq::LoadMode mode) {
       st.PauseTiming();
       loaded.reset();
       st.ResumeTiming();
-      loaded = mq::load_scene(path, mode);
+      loaded = mq::load_scene(path, mode, threads);
     }
     st.counters["MiB"] = static_cast<double>(std::filesystem::file_size(path)) / (1024.0 * 1024.0);
   });
@@ -79,12 +80,14 @@ std::string add_load_case(const std::string& scene, mq::LoadMode mode) {
 
 void register_load_cases(const SceneCases& s) {
   const std::vector<int> ts = thread_counts();
+  // Load and build on the same number of threads.
   for (mq::LoadMode mode : {mq::LoadMode::mmap, mq::LoadMode::memory}) {
-    const std::string name = add_load_case(s.scene, mode);
     const char* m = mode == mq::LoadMode::mmap ? "mmap" : "memory";
-    for (int t : ts)
-      add_ratio(std::string("load (") + m + ") vs build bvh8, " + s.scene + " build t" + std::to_string(t), name,
+    for (int t : ts) {
+      const std::string name = add_load_case(s.scene, mode, t);
+      add_ratio(std::string("load (") + m + ") vs build bvh8, " + s.scene + " t" + std::to_string(t), name,
                 case_name("build", s.scene, "mq.bvh8", t), 20);
+    }
   }
 }
 

@@ -134,13 +134,20 @@ T* section(Bytes& b, tf::SectionKind kind) {
   return nullptr;
 }
 
-std::string load_error(const Bytes& b) {
+std::string load_error_with(const Bytes& b, int threads) {
   try {
-    (void)mq::load_scene_from_memory(b, "t.tree");
+    (void)mq::load_scene_from_memory(b, "t.tree", threads);
   } catch (const mq::Error& e) {
     return e.what();
   }
   return "";
+}
+
+// The error (empty when the load succeeds); one thread and two (checksums beside the structural checks) must agree.
+std::string load_error(const Bytes& b) {
+  const std::string one = load_error_with(b, 1), two = load_error_with(b, 2);
+  CHECK_MESSAGE(one == two, "1 thread: '" << one << "', 2 threads: '" << two << "'");
+  return one;
 }
 
 template <int W>
@@ -277,6 +284,20 @@ TEST_CASE("io: structurally invalid trees with valid checksums are rejected") {
   damaged([&](Bytes& b) { blocks(b)[0].prim[0] = 200; }, "prim id");
   damaged([&](Bytes& b) { blocks(b)[0].prim[1] = blocks(b)[0].prim[0]; }, "stored twice");
   damaged([&](Bytes& b) { blocks(b)[1].v1_z[2] += 1.0f; }, "differ from the mesh");
+  damaged([&](Bytes& b) { blocks(b)[7].v2_x[3] = -blocks(b)[7].v2_x[3]; }, "block 7 lane 3: corners of prim");
+  damaged([&](Bytes& b) {  // the same prim in two blocks (with its corners, so only the repeat is wrong)
+    Block& a = blocks(b)[0];
+    Block& c = blocks(b)[5];
+    c.prim[2] = a.prim[1];
+    c.v0_x[2] = a.v0_x[1], c.v0_y[2] = a.v0_y[1], c.v0_z[2] = a.v0_z[1];
+    c.v1_x[2] = a.v1_x[1], c.v1_y[2] = a.v1_y[1], c.v1_z[2] = a.v1_z[1];
+    c.v2_x[2] = a.v2_x[1], c.v2_y[2] = a.v2_y[1], c.v2_z[2] = a.v2_z[1];
+  }, "block 5 lane 2: prim 1 stored twice");
+  damaged([&](Bytes& b) { blocks(b)[3].prim[0] = mq::invalid_prim; }, "prim 12 is missing from the leaves");
+  damaged([&](Bytes& b) {  // a non-finite triangle stored, its NaN corner identical in the mesh and the block
+    section<mq::Vec3>(b, tf::SectionKind::positions)[0].x = std::nanf("");
+    blocks(b)[0].v0_x[0] = std::nanf("");
+  }, "non-finite corners but is stored");
   damaged([&](Bytes& b) { section<std::uint32_t>(b, tf::SectionKind::indices)[5] = 1u << 30; }, "index");
   damaged([&](Bytes& b) { section<mq::Vec3>(b, tf::SectionKind::positions)[0].x += 1.0f; }, "differ from the mesh");
   damaged([&](Bytes& b) {

@@ -92,3 +92,54 @@ TEST_CASE("io: a KD-tree file with a root box that misses a triangle is rejected
   std::memcpy(b.data(), &h, sizeof(h));
   CHECK_THROWS_WITH_AS((void)mq::load_scene_from_memory(b), doctest::Contains("root box"), mq::Error);
 }
+
+TEST_CASE("io: a multi-megabyte tree loads identically by mmap and into memory, on 1 and 2 threads") {
+  // Large enough (> 2 MiB) for the huge-page buffer of LoadMode::memory.
+  const mq::Scene built = mq::Scene::build(mq::test::random_soup(8, 40000), mq::BuildOptions{.width = 8});
+  const std::vector<std::byte> bytes = mq::serialize_scene(built);
+  REQUIRE(bytes.size() > (std::size_t{3} << 20));
+  const fs::path path = scratch("large.tree");
+  mq::save_scene(built, path.string());
+  for (mq::LoadMode mode : {mq::LoadMode::mmap, mq::LoadMode::memory})
+    for (int threads : {1, 2}) {
+      const mq::Scene loaded = mq::load_scene(path.string(), mode, threads);
+      CHECK(mq::serialize_scene(loaded) == bytes);
+    }
+  CHECK(mq::serialize_scene(mq::load_scene_from_memory(bytes, "large", 2)) == bytes);
+}
+
+TEST_CASE("io: a KD-tree file whose leaf misses a triangle overlapping its cell is rejected") {
+  namespace tf = mq::detail::tree_file;
+  const mq::Scene built =
+      mq::Scene::build(mq::test::random_soup(5, 400, 1.0f, {}, 0.3f), mq::BuildOptions{.structure = mq::Structure::kdtree});
+  std::vector<std::byte> b = mq::serialize_scene(built);
+  REQUIRE(mq::load_scene_from_memory(b).structure() == mq::Structure::kdtree);
+  tf::FileHeader h;
+  std::memcpy(&h, b.data(), sizeof(h));
+  REQUIRE(h.sections[3].kind == static_cast<std::uint32_t>(tf::SectionKind::kd_prims));
+  auto* prims = reinterpret_cast<std::uint32_t*>(b.data() + h.sections[3].offset);
+  const std::size_t n = h.sections[3].count;
+  // A triangle listed by two leaves (it crosses a split): drop it from its first leaf by repeating a neighbour
+  // there, so it is still in some leaf and every id stays valid; only the coverage check can notice.
+  std::size_t victim = n;
+  for (std::size_t i = 1; i < n && victim == n; ++i)
+    for (std::size_t j = i + 1; j < n; ++j)
+      if (prims[j] == prims[i] && prims[i - 1] != prims[i]) {
+        victim = i;
+        break;
+      }
+  REQUIRE(victim < n);
+  const std::uint32_t dropped = prims[victim];
+  prims[victim] = prims[victim - 1];
+  h.sections[3].checksum = tf::checksum(prims, n * sizeof(std::uint32_t));
+  h.header_checksum = 0;
+  h.header_checksum = tf::checksum(&h, sizeof(h));
+  std::memcpy(b.data(), &h, sizeof(h));
+  std::string error;
+  try {
+    (void)mq::load_scene_from_memory(b);
+  } catch (const mq::Error& e) {
+    error = e.what();
+  }
+  CHECK_MESSAGE(error.find("does not list triangle " + std::to_string(dropped)) != std::string::npos, error);
+}

@@ -35,9 +35,9 @@ struct TreeFileInfo {
   double build_seconds = 0.0;
 };
 
-/// Writes `scene` (structure bvh, naive or bbox; naive/bbox store only the mesh) to `path` atomically: the bytes
-/// go to a temporary file in the same directory that is renamed over `path` only once complete, so no partial file
-/// ever carries the name. Throws mq::Error (naming the file) on I/O failure or an unsupported structure (kdtree).
+/// Writes `scene` (any structure; naive/bbox store only the mesh) to `path` atomically: the bytes go to a temporary
+/// file in the same directory that is renamed over `path` only once complete, so no partial file ever carries the
+/// name. Throws mq::Error (naming the file) on I/O failure.
 void save_scene(const Scene& scene, const std::string& path);
 
 /// The tree-file bytes save_scene would write (for tests, fuzzing and custom storage).
@@ -46,11 +46,14 @@ std::vector<std::byte> serialize_scene(const Scene& scene);
 /// Loads a tree file written by save_scene. Before returning it checks the magic, version, endianness, layout,
 /// every section's bounds against the file size, every checksum (XXH3-64), every index, child reference, leaf
 /// range, prim id and bound; any damage throws mq::Error naming the file and what/where, and nothing is left
-/// half-built. The Scene shares ownership of the mapping or buffer.
-Scene load_scene(const std::string& path, LoadMode mode = LoadMode::mmap);
+/// half-built. The Scene shares ownership of the mapping or buffer. `threads` (0 = all hardware threads) run the
+/// checksums and the structural checks side by side; the result, and the error for a damaged file, are the same
+/// for every count.
+Scene load_scene(const std::string& path, LoadMode mode = LoadMode::mmap, int threads = 0);
 
 /// Like load_scene, from bytes in memory (copied into an aligned buffer first). `name` prefixes error messages.
-Scene load_scene_from_memory(std::span<const std::byte> bytes, const std::string& name = "<memory>");
+Scene load_scene_from_memory(std::span<const std::byte> bytes, const std::string& name = "<memory>",
+                             int threads = 0);
 
 /// The validated header of a tree file (sections are not read). Throws mq::Error like load_scene.
 TreeFileInfo read_tree_info(const std::string& path);

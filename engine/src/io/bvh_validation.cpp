@@ -1,18 +1,41 @@
 #include "io/bvh_validation.hpp"
 
+#include <algorithm>
 #include <cstring>
 #include <vector>
 
 #include "meshquery/types.hpp"
 
+// validate_bvh in two passes plus a count, with bit sets as the only scratch memory (fresh scratch pages can cost
+// more than the checks they would serve). Pass 1 streams the blocks in array order and compares each stored
+// triangle with the mesh; pass 2 walks the tree depth-first, streaming the blocks again (in leaf order, which is
+// block order for the builder's files) for the leaf bounds. Fast paths accumulate failures without branching per
+// lane; a failing block is re-checked lane by lane, which names the first bad lane.
+
 namespace mq::detail {
 namespace {
-
-bool same_bits(float a, float b) { return std::memcmp(&a, &b, sizeof(float)) == 0; }
 
 struct Walk {
   const std::string& name;
   [[noreturn]] void fail(const std::string& what) const { throw Error(name + ": invalid BVH: " + what); }
+};
+
+// A fixed-size set of indices, one bit each.
+class BitSet {
+ public:
+  explicit BitSet(std::size_t n) : words_((n + 63) / 64, 0) {}
+  /// Sets bit i; returns whether it was already set.
+  bool test_and_set(std::size_t i) {
+    std::uint64_t& w = words_[i / 64];
+    const std::uint64_t m = std::uint64_t{1} << (i % 64);
+    const bool was = (w & m) != 0;
+    w |= m;
+    return was;
+  }
+  bool test(std::size_t i) const { return (words_[i / 64] >> (i % 64)) & 1u; }
+
+ private:
+  std::vector<std::uint64_t> words_;
 };
 
 template <int W>
@@ -26,51 +49,253 @@ bool contains(const Aabb& outer, const Aabb& inner) {
          inner.hi.x <= outer.hi.x && inner.hi.y <= outer.hi.y && inner.hi.z <= outer.hi.z;
 }
 
+std::uint32_t bits_of(float f) {
+  std::uint32_t u;
+  std::memcpy(&u, &f, sizeof(u));
+  return u;
+}
+
 std::string at(std::size_t node, int lane) {
   return "node " + std::to_string(node) + " lane " + std::to_string(lane);
 }
 
-// Exact bounds of the finite triangles of one leaf, checking every block lane on the way.
+// Pass 1, over the blocks in array order: every lane is padding or a distinct, in-range prim whose stored corners
+// are bitwise the mesh's and usable. Batches of blocks are gathered in two rounds of independent loads (the
+// index triples, then the corners), so the cache misses into the mesh overlap instead of forming a chain per lane.
 template <int W>
-Aabb check_leaf(const Mesh& mesh, std::span<const TriangleBlock<W>> blocks, std::uint32_t first,
-                std::uint32_t count, std::vector<std::uint8_t>& block_used, std::vector<std::uint8_t>& prim_seen,
-                const Walk& walk, std::size_t node, int node_lane) {
-  const auto where = [&] { return at(node, node_lane); };
-  if (std::uint64_t{first} + count > blocks.size())
-    walk.fail(where() + ": leaf blocks [" + std::to_string(first) + ", " + std::to_string(std::uint64_t{first} + count) +
-              ") exceed the " + std::to_string(blocks.size()) + " blocks");
-  Aabb exact;
-  for (std::uint32_t b = first; b < first + count; ++b) {
-    if (block_used[b]) walk.fail(where() + ": block " + std::to_string(b) + " belongs to two leaves");
-    block_used[b] = 1;
-    const TriangleBlock<W>& blk = blocks[b];
+class BlockCheck {
+ public:
+  BlockCheck(const Mesh& mesh, std::span<const TriangleBlock<W>> blocks, const Walk& walk)
+      : mesh_(mesh), blocks_(blocks), walk_(walk), prim_seen_(mesh.triangle_count()) {}
+
+  /// Checks every block; returns the number of stored (non-padding) lanes.
+  std::size_t run() {
+    for (std::size_t b = 0; b < blocks_.size(); ++b) {
+      bool marking = false;
+      if (!check_block_fast(blocks_[b], marking)) check_block_slow(b, marking);  // throws
+    }
+    return stored_;
+  }
+
+  const BitSet& prims_seen() const { return prim_seen_; }
+
+ private:
+  // Straight-line loops over the W lanes (independent loads, no branch per lane): true when every lane is padding
+  // or an in-range, not yet seen prim whose stored corners are bitwise the mesh's and usable; then marks the prims.
+  // `marking` tells the slow path that only the marking (a prim repeated inside the block) failed.
+  bool check_block_fast(const TriangleBlock<W>& blk, bool& marking) {
+    const std::size_t tris = mesh_.triangle_count();
+    const std::uint32_t* indices = mesh_.indices().data();
+    const Vec3* positions = mesh_.positions().data();
+    std::uint32_t corner[3][W];
+    bool used[W];
+    for (int k = 0; k < W; ++k) used[k] = blk.prim[k] != invalid_prim;
+    if (tris == 0) return !used_any(used);  // no mesh to read: only padding is valid
+    std::uint32_t bad = 0;
     for (int k = 0; k < W; ++k) {
       const std::uint32_t p = blk.prim[k];
-      if (p == invalid_prim) continue;  // padding lane
-      // Messages are built only on failure: this loop runs once per stored triangle.
-      const auto lane = [&] { return "block " + std::to_string(b) + " lane " + std::to_string(k); };
-      if (p >= mesh.triangle_count())
-        walk.fail(lane() + ": prim id " + std::to_string(p) + " >= triangle count " +
-                  std::to_string(mesh.triangle_count()));
-      if (prim_seen[p]) walk.fail(lane() + ": prim " + std::to_string(p) + " stored twice");
-      prim_seen[p] = 1;
-      const Triangle t = mesh.triangle(p);
+      const bool in_range = p < tris;
+      bad |= used[k] && !in_range;
+      const std::size_t at = 3 * std::size_t{in_range ? p : 0};
+      corner[0][k] = indices[at];
+      corner[1][k] = indices[at + 1];
+      corner[2][k] = indices[at + 2];
+    }
+    if (bad != 0) return false;
+    const float* stored[3][3] = {{blk.v0_x, blk.v0_y, blk.v0_z}, {blk.v1_x, blk.v1_y, blk.v1_z},
+                                 {blk.v2_x, blk.v2_y, blk.v2_z}};
+    for (int c = 0; c < 3; ++c)
+      for (int k = 0; k < W; ++k) {
+        const Vec3 v = positions[corner[c][k]];
+        const std::uint32_t diff = (bits_of(v.x) ^ bits_of(stored[c][0][k])) |
+                                   (bits_of(v.y) ^ bits_of(stored[c][1][k])) |
+                                   (bits_of(v.z) ^ bits_of(stored[c][2][k]));
+        bad |= used[k] && (diff != 0 || !is_usable(v));
+      }
+    for (int k = 0; k < W; ++k) bad |= used[k] && prim_seen_.test(blk.prim[k]);
+    if (bad != 0) return false;
+    marking = true;
+    for (int k = 0; k < W; ++k) {
+      if (!used[k]) continue;
+      if (prim_seen_.test_and_set(blk.prim[k])) return false;  // a repeat inside the block
+      ++stored_;
+    }
+    return true;
+  }
+
+  static bool used_any(const bool (&used)[W]) {
+    bool any = false;
+    for (bool u : used) any |= u;
+    return any;
+  }
+
+  // The lane-by-lane check of a block the fast path rejected; always throws. Before marking no prim of the block
+  // is marked yet, so a marked prim was stored by an earlier block; during marking only repeats inside the block
+  // remain possible.
+  [[noreturn]] void check_block_slow(std::size_t b, bool marking) {
+    const TriangleBlock<W>& blk = blocks_[b];
+    for (int k = 0; k < W; ++k) {
+      const std::uint32_t p = blk.prim[k];
+      if (p == invalid_prim) continue;
+      const std::string lane = "block " + std::to_string(b) + " lane " + std::to_string(k);
+      if (p >= mesh_.triangle_count())
+        walk_.fail(lane + ": prim id " + std::to_string(p) + " >= triangle count " +
+                   std::to_string(mesh_.triangle_count()));
+      bool repeated = !marking && prim_seen_.test(p);
+      for (int i = 0; i < k; ++i) repeated |= blk.prim[i] == p;
+      if (repeated) walk_.fail(lane + ": prim " + std::to_string(p) + " stored twice");
+      const Triangle t = mesh_.triangle(p);
       const Vec3 stored[3] = {{blk.v0_x[k], blk.v0_y[k], blk.v0_z[k]},
                               {blk.v1_x[k], blk.v1_y[k], blk.v1_z[k]},
                               {blk.v2_x[k], blk.v2_y[k], blk.v2_z[k]}};
       const Vec3 source[3] = {t.v0, t.v1, t.v2};
       for (int c = 0; c < 3; ++c)
-        if (!same_bits(stored[c].x, source[c].x) || !same_bits(stored[c].y, source[c].y) ||
-            !same_bits(stored[c].z, source[c].z))
-          walk.fail(lane() + ": corners of prim " + std::to_string(p) + " differ from the mesh");
-      if (is_finite(t.v0) && is_finite(t.v1) && is_finite(t.v2)) {
-        exact.grow(t.v0);
-        exact.grow(t.v1);
-        exact.grow(t.v2);
+        if (bits_of(stored[c].x) != bits_of(source[c].x) || bits_of(stored[c].y) != bits_of(source[c].y) ||
+            bits_of(stored[c].z) != bits_of(source[c].z))
+          walk_.fail(lane + ": corners of prim " + std::to_string(p) + " differ from the mesh");
+      if (!mesh_.is_finite_triangle(p))
+        walk_.fail(lane + ": prim " + std::to_string(p) + " has non-finite corners but is stored");
+    }
+    walk_.fail("block " + std::to_string(b) + ": rejected");  // unreachable: the fast path had a reason
+  }
+
+  const Mesh& mesh_;
+  std::span<const TriangleBlock<W>> blocks_;
+  const Walk& walk_;
+  BitSet prim_seen_;
+  std::size_t stored_ = 0;
+};
+
+// Pass 2, one depth-first walk of the tree (lanes in order, so leaves come in block order for the builder's
+// files): reachability, lane boxes, leaf ranges, each block in exactly one leaf, and every lane box containing the
+// exact bounds of the triangles below it, taken from the stored corners (which pass 1 proved are the mesh's).
+template <int W>
+class TreeWalk {
+ public:
+  TreeWalk(std::span<const WideNode<W>> nodes, std::span<const TriangleBlock<W>> blocks, const Walk& walk)
+      : nodes_(nodes), blocks_(blocks), walk_(walk), node_seen_(nodes.size()), block_used_(blocks.size()) {}
+
+  void run() {
+    walk_tree();
+    if (reached_nodes_ != nodes_.size())
+      walk_.fail(std::to_string(nodes_.size() - reached_nodes_) + " nodes are unreachable from the root");
+    if (used_blocks_ != blocks_.size())
+      for (std::size_t b = 0; b < blocks_.size(); ++b)
+        if (!block_used_.test(b)) walk_.fail("block " + std::to_string(b) + " belongs to no leaf");
+  }
+
+ private:
+  struct Frame {
+    std::uint32_t node;
+    int lane;
+    Aabb exact;  // exact bounds of the triangles below the lanes done so far
+  };
+
+  void walk_tree() {
+    Frame stack[max_loaded_tree_depth];
+    int top = 0;
+    stack[0] = {0, 0, Aabb{}};
+    node_seen_.test_and_set(0);
+    reached_nodes_ = 1;
+    while (top >= 0) {
+      Frame& f = stack[top];
+      if (f.lane == W) {  // node done: its parent lane's box must contain it
+        if (--top >= 0) check_lane(stack[top], stack[top].lane - 1, f.exact);
+        continue;
       }
+      const int j = f.lane++;
+      const WideNode<W>& node = nodes_[f.node];
+      const std::uint32_t ref = node.child[j];
+      const Aabb box = lane_box(node, j);
+      if (ChildRef::is_empty(ref)) {
+        if (box.lo.x != inf || box.lo.y != inf || box.lo.z != inf || box.hi.x != -inf || box.hi.y != -inf ||
+            box.hi.z != -inf)
+          walk_.fail(at(f.node, j) + ": empty lane without the inverted (+inf, -inf) box");
+        continue;
+      }
+      if (!(box.lo.x <= box.hi.x && box.lo.y <= box.hi.y && box.lo.z <= box.hi.z))
+        walk_.fail(at(f.node, j) + ": box with lo > hi or NaN");
+      if (ChildRef::is_leaf(ref)) {
+        check_lane(f, j, leaf_bounds(ChildRef::first_block(ref), ChildRef::block_count(ref), f.node, j));
+        continue;
+      }
+      const std::uint32_t c = ChildRef::node_index(ref);
+      if (c >= nodes_.size())
+        walk_.fail(at(f.node, j) + ": child node " + std::to_string(c) + " >= node count " +
+                   std::to_string(nodes_.size()));
+      if (node_seen_.test_and_set(c))
+        walk_.fail(at(f.node, j) + ": node " + std::to_string(c) + " is referenced twice (cycle or sharing)");
+      ++reached_nodes_;
+      if (top + 1 >= max_loaded_tree_depth)
+        walk_.fail(at(f.node, j) + ": tree deeper than " + std::to_string(max_loaded_tree_depth) + " levels");
+      stack[++top] = {c, 0, Aabb{}};
     }
   }
-  return exact;
+
+  // Lane j of frame f holds triangles with exact bounds `below`.
+  void check_lane(Frame& f, int j, const Aabb& below) {
+    if (!contains(lane_box(nodes_[f.node], j), below))
+      walk_.fail(at(f.node, j) + ": box does not contain its triangles");
+    if (!below.is_empty()) f.exact.grow(below);
+  }
+
+  // Exact bounds of one leaf's stored triangles (padding lanes excluded); marks its blocks.
+  Aabb leaf_bounds(std::uint32_t first, std::uint32_t count, std::size_t node, int node_lane) {
+    if (std::uint64_t{first} + count > blocks_.size())
+      walk_.fail(at(node, node_lane) + ": leaf blocks [" + std::to_string(first) + ", " +
+                 std::to_string(std::uint64_t{first} + count) + ") exceed the " + std::to_string(blocks_.size()) +
+                 " blocks");
+    // Per-lane minima and maxima (independent across lanes, so they vectorise), reduced at the end.
+    float lo[3][W], hi[3][W];
+    for (int a = 0; a < 3; ++a)
+      for (int k = 0; k < W; ++k) lo[a][k] = inf, hi[a][k] = -inf;
+    for (std::uint32_t b = first; b < first + count; ++b) {
+      if (block_used_.test_and_set(b))
+        walk_.fail(at(node, node_lane) + ": block " + std::to_string(b) + " belongs to two leaves");
+      ++used_blocks_;
+      const TriangleBlock<W>& blk = blocks_[b];
+      for (int k = 0; k < W; ++k) {
+        const bool used = blk.prim[k] != invalid_prim;
+        const float min_x = std::min(std::min(blk.v0_x[k], blk.v1_x[k]), blk.v2_x[k]);
+        const float min_y = std::min(std::min(blk.v0_y[k], blk.v1_y[k]), blk.v2_y[k]);
+        const float min_z = std::min(std::min(blk.v0_z[k], blk.v1_z[k]), blk.v2_z[k]);
+        const float max_x = std::max(std::max(blk.v0_x[k], blk.v1_x[k]), blk.v2_x[k]);
+        const float max_y = std::max(std::max(blk.v0_y[k], blk.v1_y[k]), blk.v2_y[k]);
+        const float max_z = std::max(std::max(blk.v0_z[k], blk.v1_z[k]), blk.v2_z[k]);
+        lo[0][k] = std::min(lo[0][k], used ? min_x : inf);
+        lo[1][k] = std::min(lo[1][k], used ? min_y : inf);
+        lo[2][k] = std::min(lo[2][k], used ? min_z : inf);
+        hi[0][k] = std::max(hi[0][k], used ? max_x : -inf);
+        hi[1][k] = std::max(hi[1][k], used ? max_y : -inf);
+        hi[2][k] = std::max(hi[2][k], used ? max_z : -inf);
+      }
+    }
+    Aabb box;
+    for (int k = 0; k < W; ++k) {
+      box.lo = {std::min(box.lo.x, lo[0][k]), std::min(box.lo.y, lo[1][k]), std::min(box.lo.z, lo[2][k])};
+      box.hi = {std::max(box.hi.x, hi[0][k]), std::max(box.hi.y, hi[1][k]), std::max(box.hi.z, hi[2][k])};
+    }
+    return box;
+  }
+
+  std::span<const WideNode<W>> nodes_;
+  std::span<const TriangleBlock<W>> blocks_;
+  const Walk& walk_;
+  BitSet node_seen_, block_used_;
+  std::size_t reached_nodes_ = 0, used_blocks_ = 0;
+};
+
+// Triangles with three usable corners, from one sequential pass over the vertices and one over the indices.
+std::size_t count_finite_triangles(const Mesh& mesh) {
+  const auto positions = mesh.positions();
+  const auto indices = mesh.indices();
+  BitSet usable(positions.size());
+  for (std::size_t v = 0; v < positions.size(); ++v)
+    if (is_usable(positions[v])) usable.test_and_set(v);
+  std::size_t n = 0;
+  for (std::size_t i = 0; i + 2 < indices.size(); i += 3)
+    n += usable.test(indices[i]) & usable.test(indices[i + 1]) & usable.test(indices[i + 2]);
+  return n;
 }
 
 }  // namespace
@@ -86,68 +311,14 @@ void validate_bvh(const Mesh& mesh, std::span<const WideNode<W>> nodes, std::spa
     return;
   }
   if (nodes.size() > 0x7FFFFFFFull) walk.fail("more nodes than 31-bit child references can address");
-
-  // Pass 1, top-down: reachability, ranges, lanes; records the discovery order (parents before children).
-  std::vector<std::uint8_t> visited(nodes.size(), 0), block_used(blocks.size(), 0);
-  std::vector<std::uint8_t> prim_seen(mesh.triangle_count(), 0);
-  std::vector<std::uint32_t> order{0};
-  std::vector<int> depth(nodes.size(), 0);
-  std::vector<Aabb> leaf_exact(nodes.size() * W);  // exact bounds behind each leaf lane
-  visited[0] = 1;
-  depth[0] = 1;
-  for (std::size_t i = 0; i < order.size(); ++i) {
-    const std::uint32_t n = order[i];
-    const WideNode<W>& node = nodes[n];
-    for (int j = 0; j < W; ++j) {
-      const std::uint32_t ref = node.child[j];
-      const Aabb box = lane_box(node, j);
-      if (ChildRef::is_empty(ref)) {
-        if (box.lo.x != inf || box.lo.y != inf || box.lo.z != inf || box.hi.x != -inf || box.hi.y != -inf ||
-            box.hi.z != -inf)
-          walk.fail(at(n, j) + ": empty lane without the inverted (+inf, -inf) box");
-        continue;
-      }
-      if (!(box.lo.x <= box.hi.x && box.lo.y <= box.hi.y && box.lo.z <= box.hi.z))
-        walk.fail(at(n, j) + ": box with lo > hi or NaN");
-      if (ChildRef::is_leaf(ref)) {
-        leaf_exact[std::size_t{n} * W + j] = check_leaf<W>(mesh, blocks, ChildRef::first_block(ref),
-                                                           ChildRef::block_count(ref), block_used, prim_seen, walk,
-                                                           n, j);
-        continue;
-      }
-      const std::uint32_t c = ChildRef::node_index(ref);
-      if (c >= nodes.size())
-        walk.fail(at(n, j) + ": child node " + std::to_string(c) + " >= node count " + std::to_string(nodes.size()));
-      if (visited[c]) walk.fail(at(n, j) + ": node " + std::to_string(c) + " is referenced twice (cycle or sharing)");
-      visited[c] = 1;
-      depth[c] = depth[n] + 1;
-      if (depth[c] > max_loaded_tree_depth)
-        walk.fail(at(n, j) + ": tree deeper than " + std::to_string(max_loaded_tree_depth) + " levels");
-      order.push_back(c);
-    }
-  }
-  if (order.size() != nodes.size())
-    walk.fail(std::to_string(nodes.size() - order.size()) + " nodes are unreachable from the root");
-  for (std::size_t b = 0; b < blocks.size(); ++b)
-    if (!block_used[b]) walk.fail("block " + std::to_string(b) + " belongs to no leaf");
-  for (std::size_t p = 0; p < mesh.triangle_count(); ++p)
-    if ((prim_seen[p] != 0) != mesh.is_finite_triangle(p))
-      walk.fail(prim_seen[p] ? "prim " + std::to_string(p) + " has non-finite corners but is stored"
-                             : "prim " + std::to_string(p) + " is missing from the leaves");
-
-  // Pass 2, bottom-up: every lane box contains the exact bounds of the finite triangles below it.
-  std::vector<Aabb> exact(nodes.size());
-  for (std::size_t i = order.size(); i-- > 0;) {
-    const std::uint32_t n = order[i];
-    const WideNode<W>& node = nodes[n];
-    for (int j = 0; j < W; ++j) {
-      const std::uint32_t ref = node.child[j];
-      if (ChildRef::is_empty(ref)) continue;
-      const Aabb& below = ChildRef::is_leaf(ref) ? leaf_exact[std::size_t{n} * W + j] : exact[ref];
-      if (!contains(lane_box(node, j), below)) walk.fail(at(n, j) + ": box does not contain its triangles");
-      if (!below.is_empty()) exact[n].grow(below);
-    }
-  }
+  BlockCheck<W> block_check(mesh, blocks, walk);
+  const std::size_t stored = block_check.run();
+  TreeWalk<W>(nodes, blocks, walk).run();
+  // Every stored prim is a distinct finite triangle, so equal counts mean no finite triangle is missing.
+  if (stored != count_finite_triangles(mesh))
+    for (std::size_t p = 0; p < mesh.triangle_count(); ++p)
+      if (mesh.is_finite_triangle(p) && !block_check.prims_seen().test(p))
+        walk.fail("prim " + std::to_string(p) + " is missing from the leaves");
 }
 
 template void validate_bvh<4>(const Mesh&, std::span<const WideNode<4>>, std::span<const TriangleBlock<4>>,

@@ -5,14 +5,17 @@
 #include <algorithm>
 #include <cstdio>
 #include <cstring>
+#include <exception>
 #include <fstream>
 #include <optional>
 #include <utility>
 #include <vector>
 
+#include "build/executor.hpp"
 #include "bvh/bvh_scene.hpp"
 #include "kdtree/kdtree_scene.hpp"
 #include "io/bvh_validation.hpp"
+#include "io/kdtree_validation.hpp"
 #include "io/file_bytes.hpp"
 #include "io/tree_format.hpp"
 #include "meshquery/io.hpp"
@@ -82,7 +85,7 @@ BuildOptions options_of(const FileHeader& h) {
   return o;
 }
 
-// The section of `kind` (bounds already checked by check_table) as a span of T, size- and checksum-checked;
+// The section of `kind` (bounds already checked by check_table, checksum by check_checksums) as a span of T;
 // nullopt when absent.
 template <class T>
 std::optional<std::span<const T>> find_section(std::span<const std::byte> bytes, const FileHeader& h, SectionKind kind,
@@ -96,9 +99,6 @@ std::optional<std::span<const T>> find_section(std::span<const std::byte> bytes,
     if (e.element_bytes != sizeof(T))
       r.fail(what + ": element size " + n2s(e.element_bytes) + ", this build expects " + n2s(sizeof(T)));
     const std::byte* data = bytes.data() + e.offset;
-    if (verify_checksums && tf::checksum(data, e.count * sizeof(T)) != e.checksum)
-      r.fail(what + ": checksum mismatch (bytes " + n2s(e.offset) + ".." + n2s(e.offset + e.count * sizeof(T)) +
-             " damaged)");
     found = std::span<const T>(reinterpret_cast<const T*>(data), e.count);
   }
   return found;
@@ -176,6 +176,25 @@ void check_padding(std::span<const std::byte> bytes, const FileHeader& h, const 
   check_gap(pos, bytes.size());
 }
 
+// Every section's XXH3 checksum, the sections hashed in parallel; the first mismatch in table order is reported.
+void check_checksums(std::span<const std::byte> bytes, const FileHeader& h, const Reader& r) {
+  if (!verify_checksums) return;
+  std::uint64_t sums[tf::max_sections] = {};
+  detail::parallel_for(h.section_count, 1, [&](std::size_t begin, std::size_t end) {
+    for (std::size_t i = begin; i < end; ++i) {
+      const SectionEntry& e = h.sections[i];
+      sums[i] = tf::checksum(bytes.data() + e.offset, e.count * e.element_bytes);
+    }
+  });
+  for (std::uint32_t i = 0; i < h.section_count; ++i) {
+    const SectionEntry& e = h.sections[i];
+    if (sums[i] != e.checksum)
+      r.fail(std::string("section ") + tf::section_name(e.kind) + " (table entry " + n2s(i) +
+             "): checksum mismatch (bytes " + n2s(e.offset) + ".." + n2s(e.offset + e.count * e.element_bytes) +
+             " damaged)");
+  }
+}
+
 template <int W>
 Scene make_bvh(std::span<const std::byte> bytes, const FileHeader& h, Mesh mesh, std::shared_ptr<const void> owner,
                const Reader& r) {
@@ -188,7 +207,8 @@ Scene make_bvh(std::span<const std::byte> bytes, const FileHeader& h, Mesh mesh,
 }
 
 // KD-tree: KdTreeScene's constructor checks child indices, leaf ranges, prim ids and depth; here the root box must
-// also contain every finite triangle and every finite triangle must be referenced by some leaf.
+// also contain every finite triangle, every finite triangle must be referenced by some leaf, and every leaf must
+// list every triangle that overlaps its cell (validate_kdtree_coverage).
 Scene make_kdtree(std::span<const std::byte> bytes, const FileHeader& h, Mesh mesh, std::shared_ptr<const void> owner,
                   const Reader& r) {
   if (h.section_count != 5) r.fail("kdtree tree file needs exactly 5 sections, has " + n2s(h.section_count));
@@ -210,20 +230,19 @@ Scene make_kdtree(std::span<const std::byte> bytes, const FileHeader& h, Mesh me
         r.fail("invalid KD-tree: the root box does not contain triangle " + n2s(p));
   }
   detail::KdTreeArrays arrays{nodes, prims, box, std::move(owner), options_of(h), h.build_seconds};
+  std::shared_ptr<const detail::KdTreeScene> scene;
   try {
-    return Scene(std::make_shared<const detail::KdTreeScene>(std::move(mesh), std::move(arrays)));
+    scene = std::make_shared<const detail::KdTreeScene>(std::move(mesh), std::move(arrays));
   } catch (const Error& e) {
     r.fail(std::string("invalid KD-tree: ") + e.what());
   }
+  detail::validate_kdtree_coverage(scene->mesh(), scene->arrays(), r.name);
+  return Scene(std::move(scene));
 }
 
-Scene parse(const detail::FileBytes& file, const std::string& name) {
-  const Reader r{name};
+// The mesh and the structure on top of it, every index, range and id checked (the checksums separately).
+Scene make_scene(const detail::FileBytes& file, const FileHeader& h, const Reader& r) {
   const std::span<const std::byte> bytes = file.bytes;
-  const FileHeader h = check_header(bytes, bytes.size(), r);
-  check_table(bytes, h, r);
-  check_padding(bytes, h, r);
-
   const auto positions = require_section<Vec3>(bytes, h, SectionKind::positions, r);
   const auto indices = require_section<std::uint32_t>(bytes, h, SectionKind::indices, r);
   if (positions.size() != h.vertex_count || indices.size() / 3 != h.triangle_count || indices.size() % 3 != 0)
@@ -252,15 +271,53 @@ Scene parse(const detail::FileBytes& file, const std::string& name) {
   r.fail("unsupported node width " + n2s(h.node_width));
 }
 
-}  // namespace
-
-Scene load_scene(const std::string& path, LoadMode mode) {
-  const detail::FileBytes file = mode == LoadMode::mmap ? detail::map_file(path) : detail::read_file(path);
-  return parse(file, path);
+// Header, table and padding first (cheap, and they make every section access safe), then the checksums and the
+// structural validation: one after the other on one thread, side by side on more. The structural checks are safe
+// on damaged bytes (fuzzing runs them without checksums), and a checksum failure is reported in preference to a
+// structural one, so the error is the same for every thread count.
+Scene parse(const detail::FileBytes& file, const std::string& name, int threads) {
+  const Reader r{name};
+  const std::span<const std::byte> bytes = file.bytes;
+  const FileHeader h = check_header(bytes, bytes.size(), r);
+  check_table(bytes, h, r);
+  check_padding(bytes, h, r);
+  return detail::with_threads(threads, [&] {
+    if (detail::resolve_threads(threads) == 1) {
+      check_checksums(bytes, h, r);
+      return make_scene(file, h, r);
+    }
+    std::exception_ptr checksum_error, structure_error;
+    std::optional<Scene> scene;
+    detail::parallel_invoke(
+        [&] {
+          try {
+            check_checksums(bytes, h, r);
+          } catch (...) {
+            checksum_error = std::current_exception();
+          }
+        },
+        [&] {
+          try {
+            scene = make_scene(file, h, r);
+          } catch (...) {
+            structure_error = std::current_exception();
+          }
+        });
+    if (checksum_error) std::rethrow_exception(checksum_error);
+    if (structure_error) std::rethrow_exception(structure_error);
+    return std::move(*scene);
+  });
 }
 
-Scene load_scene_from_memory(std::span<const std::byte> bytes, const std::string& name) {
-  return parse(detail::copy_to_aligned(bytes), name);
+}  // namespace
+
+Scene load_scene(const std::string& path, LoadMode mode, int threads) {
+  const detail::FileBytes file = mode == LoadMode::mmap ? detail::map_file(path) : detail::read_file(path);
+  return parse(file, path, threads);
+}
+
+Scene load_scene_from_memory(std::span<const std::byte> bytes, const std::string& name, int threads) {
+  return parse(detail::copy_to_aligned(bytes), name, threads);
 }
 
 TreeFileInfo read_tree_info(const std::string& path) {

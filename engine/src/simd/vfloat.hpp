@@ -16,12 +16,17 @@
 
 // GCC 12's AVX-512 intrinsics initialise their pass-through operands with `__Y = __Y` (GCC bug 105593) and trip
 // -Wmaybe-uninitialized wherever they are inlined; the warning is located in these headers, so silence it here.
+// Clang has no -Wmaybe-uninitialized (and would warn about the unknown name), so the pragma is GCC-only.
+#if defined(__GNUC__) && !defined(__clang__)
 #pragma GCC diagnostic push
 #pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+#endif
 #include <immintrin.h>
 
 #include <xsimd/xsimd.hpp>
+#if defined(__GNUC__) && !defined(__clang__)
 #pragma GCC diagnostic pop
+#endif
 
 namespace mq::detail::simd {
 
