@@ -1,16 +1,21 @@
 #include "io/bvh_validation.hpp"
 
 #include <algorithm>
+#include <atomic>
+#include <cstdint>
 #include <cstring>
+#include <exception>
 #include <vector>
 
+#include "build/executor.hpp"
 #include "meshquery/types.hpp"
 
 // validate_bvh in two passes plus a count, with bit sets as the only scratch memory (fresh scratch pages can cost
 // more than the checks they would serve). Pass 1 streams the blocks in array order and compares each stored
 // triangle with the mesh; pass 2 walks the tree depth-first, streaming the blocks again (in leaf order, which is
 // block order for the builder's files) for the leaf bounds. Fast paths accumulate failures without branching per
-// lane; a failing block is re-checked lane by lane, which names the first bad lane.
+// lane; a failing block is re-checked lane by lane, which names the first bad lane. In parallel, pass 1 runs in
+// chunks on every thread (atomic bit set) beside pass 2; a failure there is re-run in order for its message.
 
 namespace mq::detail {
 namespace {
@@ -20,22 +25,29 @@ struct Walk {
   [[noreturn]] void fail(const std::string& what) const { throw Error(name + ": invalid BVH: " + what); }
 };
 
-// A fixed-size set of indices, one bit each.
+// A fixed-size set of indices, one bit each. With `concurrent`, test_and_set is atomic (relaxed), so threads may
+// mark disjoint or overlapping indices at once and exactly one of two markers of an index sees it already set.
 class BitSet {
  public:
-  explicit BitSet(std::size_t n) : words_((n + 63) / 64, 0) {}
+  explicit BitSet(std::size_t n, bool concurrent = false) : words_((n + 63) / 64, 0), concurrent_(concurrent) {}
   /// Sets bit i; returns whether it was already set.
   bool test_and_set(std::size_t i) {
     std::uint64_t& w = words_[i / 64];
     const std::uint64_t m = std::uint64_t{1} << (i % 64);
+    if (concurrent_) return (std::atomic_ref<std::uint64_t>(w).fetch_or(m, std::memory_order_relaxed) & m) != 0;
     const bool was = (w & m) != 0;
     w |= m;
     return was;
   }
-  bool test(std::size_t i) const { return (words_[i / 64] >> (i % 64)) & 1u; }
+  bool test(std::size_t i) const {
+    const std::uint64_t w = concurrent_ ? std::atomic_ref<const std::uint64_t>(words_[i / 64]).load(std::memory_order_relaxed)
+                                        : words_[i / 64];
+    return (w >> (i % 64)) & 1u;
+  }
 
  private:
   std::vector<std::uint64_t> words_;
+  bool concurrent_;
 };
 
 template <int W>
@@ -65,16 +77,24 @@ std::string at(std::size_t node, int lane) {
 template <int W>
 class BlockCheck {
  public:
-  BlockCheck(const Mesh& mesh, std::span<const TriangleBlock<W>> blocks, const Walk& walk)
-      : mesh_(mesh), blocks_(blocks), walk_(walk), prim_seen_(mesh.triangle_count()) {}
+  BlockCheck(const Mesh& mesh, std::span<const TriangleBlock<W>> blocks, const Walk& walk, bool concurrent)
+      : mesh_(mesh), blocks_(blocks), walk_(walk), prim_seen_(mesh.triangle_count(), concurrent) {}
 
-  /// Checks every block; returns the number of stored (non-padding) lanes.
-  std::size_t run() {
-    for (std::size_t b = 0; b < blocks_.size(); ++b) {
+  /// Checks every block in order; returns the number of stored (non-padding) lanes. Throws on the first bad lane.
+  std::size_t run() { return run_range(0, blocks_.size(), true); }
+
+  /// Checks blocks [begin, end) (concurrently with other ranges when constructed `concurrent`); returns the
+  /// stored lanes, or SIZE_MAX when some lane is bad (no message: run() on a fresh BlockCheck names it).
+  std::size_t run_range(std::size_t begin, std::size_t end, bool report) {
+    std::size_t stored = 0;
+    for (std::size_t b = begin; b < end; ++b) {
       bool marking = false;
-      if (!check_block_fast(blocks_[b], marking)) check_block_slow(b, marking);  // throws
+      if (!check_block_fast(blocks_[b], marking, stored)) {
+        if (!report) return SIZE_MAX;
+        check_block_slow(b, marking);  // throws
+      }
     }
-    return stored_;
+    return stored;
   }
 
   const BitSet& prims_seen() const { return prim_seen_; }
@@ -83,50 +103,37 @@ class BlockCheck {
   // Straight-line loops over the W lanes (independent loads, no branch per lane): true when every lane is padding
   // or an in-range, not yet seen prim whose stored corners are bitwise the mesh's and usable; then marks the prims.
   // `marking` tells the slow path that only the marking (a prim repeated inside the block) failed.
-  bool check_block_fast(const TriangleBlock<W>& blk, bool& marking) {
+  bool check_block_fast(const TriangleBlock<W>& blk, bool& marking, std::size_t& stored_lanes) {
     const std::size_t tris = mesh_.triangle_count();
     const std::uint32_t* indices = mesh_.indices().data();
-    const Vec3* positions = mesh_.positions().data();
-    std::uint32_t corner[3][W];
-    bool used[W];
-    for (int k = 0; k < W; ++k) used[k] = blk.prim[k] != invalid_prim;
-    if (tris == 0) return !used_any(used);  // no mesh to read: only padding is valid
+    const auto* positions = reinterpret_cast<const std::uint32_t*>(mesh_.positions().data());
+    const std::uint32_t max_bits = bits_of(max_coordinate);
+    const float* stored[3][3] = {{blk.v0_x, blk.v0_y, blk.v0_z}, {blk.v1_x, blk.v1_y, blk.v1_z},
+                                 {blk.v2_x, blk.v2_y, blk.v2_z}};
     std::uint32_t bad = 0;
     for (int k = 0; k < W; ++k) {
       const std::uint32_t p = blk.prim[k];
-      const bool in_range = p < tris;
-      bad |= used[k] && !in_range;
-      const std::size_t at = 3 * std::size_t{in_range ? p : 0};
-      corner[0][k] = indices[at];
-      corner[1][k] = indices[at + 1];
-      corner[2][k] = indices[at + 2];
-    }
-    if (bad != 0) return false;
-    const float* stored[3][3] = {{blk.v0_x, blk.v0_y, blk.v0_z}, {blk.v1_x, blk.v1_y, blk.v1_z},
-                                 {blk.v2_x, blk.v2_y, blk.v2_z}};
-    for (int c = 0; c < 3; ++c)
-      for (int k = 0; k < W; ++k) {
-        const Vec3 v = positions[corner[c][k]];
-        const std::uint32_t diff = (bits_of(v.x) ^ bits_of(stored[c][0][k])) |
-                                   (bits_of(v.y) ^ bits_of(stored[c][1][k])) |
-                                   (bits_of(v.z) ^ bits_of(stored[c][2][k]));
-        bad |= used[k] && (diff != 0 || !is_usable(v));
+      if (p == invalid_prim) continue;
+      if (p >= tris) return false;
+      const std::uint32_t* tri = indices + 3 * std::size_t{p};
+      for (int c = 0; c < 3; ++c) {
+        const std::uint32_t* v = positions + 3 * std::size_t{tri[c]};
+        for (int a = 0; a < 3; ++a) {
+          bad |= v[a] ^ bits_of(stored[c][a][k]);
+          bad |= (v[a] & 0x7FFFFFFFu) > max_bits;  // not usable: NaN, inf or beyond max_coordinate
+        }
       }
-    for (int k = 0; k < W; ++k) bad |= used[k] && prim_seen_.test(blk.prim[k]);
+      bad |= prim_seen_.test(p);
+    }
     if (bad != 0) return false;
     marking = true;
     for (int k = 0; k < W; ++k) {
-      if (!used[k]) continue;
-      if (prim_seen_.test_and_set(blk.prim[k])) return false;  // a repeat inside the block
-      ++stored_;
+      const std::uint32_t p = blk.prim[k];
+      if (p == invalid_prim) continue;
+      if (prim_seen_.test_and_set(p)) return false;  // a repeat inside the block (or, concurrently, elsewhere)
+      ++stored_lanes;
     }
     return true;
-  }
-
-  static bool used_any(const bool (&used)[W]) {
-    bool any = false;
-    for (bool u : used) any |= u;
-    return any;
   }
 
   // The lane-by-lane check of a block the fast path rejected; always throws. Before marking no prim of the block
@@ -163,7 +170,6 @@ class BlockCheck {
   std::span<const TriangleBlock<W>> blocks_;
   const Walk& walk_;
   BitSet prim_seen_;
-  std::size_t stored_ = 0;
 };
 
 // Pass 2, one depth-first walk of the tree (lanes in order, so leaves come in block order for the builder's
@@ -294,15 +300,26 @@ std::size_t count_finite_triangles(const Mesh& mesh) {
     if (is_usable(positions[v])) usable.test_and_set(v);
   std::size_t n = 0;
   for (std::size_t i = 0; i + 2 < indices.size(); i += 3)
-    n += usable.test(indices[i]) & usable.test(indices[i + 1]) & usable.test(indices[i + 2]);
+    n += static_cast<unsigned>(usable.test(indices[i])) & static_cast<unsigned>(usable.test(indices[i + 1])) &
+         static_cast<unsigned>(usable.test(indices[i + 2]));
   return n;
+}
+
+// Every stored prim is a distinct finite triangle (pass 1), so equal counts mean no finite triangle is missing.
+void check_complete(const Mesh& mesh, std::size_t stored, const BitSet& seen, const Walk& walk,
+                    std::size_t finite = SIZE_MAX) {
+  if (finite == SIZE_MAX) finite = count_finite_triangles(mesh);
+  if (stored == finite) return;
+  for (std::size_t p = 0; p < mesh.triangle_count(); ++p)
+    if (mesh.is_finite_triangle(p) && !seen.test(p)) walk.fail("prim " + std::to_string(p) + " is missing from the leaves");
+  walk.fail("stored and finite triangle counts differ");  // unreachable: a missing prim exists
 }
 
 }  // namespace
 
 template <int W>
 void validate_bvh(const Mesh& mesh, std::span<const WideNode<W>> nodes, std::span<const TriangleBlock<W>> blocks,
-                  const std::string& name) {
+                  const std::string& name, bool parallel) {
   const Walk walk{name};
   if (nodes.empty()) {
     if (!blocks.empty()) walk.fail("no nodes but " + std::to_string(blocks.size()) + " blocks");
@@ -311,19 +328,45 @@ void validate_bvh(const Mesh& mesh, std::span<const WideNode<W>> nodes, std::spa
     return;
   }
   if (nodes.size() > 0x7FFFFFFFull) walk.fail("more nodes than 31-bit child references can address");
-  BlockCheck<W> block_check(mesh, blocks, walk);
-  const std::size_t stored = block_check.run();
-  TreeWalk<W>(nodes, blocks, walk).run();
-  // Every stored prim is a distinct finite triangle, so equal counts mean no finite triangle is missing.
-  if (stored != count_finite_triangles(mesh))
-    for (std::size_t p = 0; p < mesh.triangle_count(); ++p)
-      if (mesh.is_finite_triangle(p) && !block_check.prims_seen().test(p))
-        walk.fail("prim " + std::to_string(p) + " is missing from the leaves");
+  if (!parallel) {
+    BlockCheck<W> block_check(mesh, blocks, walk, false);
+    const std::size_t stored = block_check.run();
+    TreeWalk<W>(nodes, blocks, walk).run();
+    check_complete(mesh, stored, block_check.prims_seen(), walk);
+    return;
+  }
+  // The block pass in chunks on all threads, beside the tree walk and the finite count. The outcome is decided
+  // here; the message of a failure comes from re-running the sequential order, so it is the same for every count.
+  BlockCheck<W> block_check(mesh, blocks, walk, true);
+  std::atomic<std::size_t> stored{0};
+  std::atomic<bool> blocks_bad{false};
+  std::exception_ptr walk_error;
+  std::size_t finite = 0;
+  parallel_invoke(
+      [&] {
+        parallel_for(blocks.size(), 2048, [&](std::size_t begin, std::size_t end) {
+          if (blocks_bad.load(std::memory_order_relaxed)) return;
+          const std::size_t n = block_check.run_range(begin, end, false);
+          if (n == SIZE_MAX) blocks_bad.store(true, std::memory_order_relaxed);
+          else stored.fetch_add(n, std::memory_order_relaxed);
+        });
+      },
+      [&] {
+        try {
+          TreeWalk<W>(nodes, blocks, walk).run();
+        } catch (...) {
+          walk_error = std::current_exception();
+        }
+        finite = count_finite_triangles(mesh);
+      });
+  if (blocks_bad.load()) BlockCheck<W>(mesh, blocks, walk, false).run();  // throws the first bad lane
+  if (walk_error) std::rethrow_exception(walk_error);
+  check_complete(mesh, stored.load(), block_check.prims_seen(), walk, finite);
 }
 
 template void validate_bvh<4>(const Mesh&, std::span<const WideNode<4>>, std::span<const TriangleBlock<4>>,
-                              const std::string&);
+                              const std::string&, bool);
 template void validate_bvh<8>(const Mesh&, std::span<const WideNode<8>>, std::span<const TriangleBlock<8>>,
-                              const std::string&);
+                              const std::string&, bool);
 
 }  // namespace mq::detail

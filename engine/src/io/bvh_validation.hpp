@@ -23,9 +23,10 @@ inline constexpr int max_loaded_tree_depth = 100;
 ///    three stored corners are bitwise the mesh's corners; exactly the triangles with three finite corners are
 ///    stored (the builder's rule), so no triangle is lost;
 ///  - every lane box contains the exact bounds of the finite triangles below it.
-/// An empty node array must come with an empty block array.
+/// An empty node array must come with an empty block array. `parallel` spreads the work over the current arena's
+/// threads (build/executor.hpp); the outcome and the message are the same either way.
 template <int W>
 void validate_bvh(const Mesh& mesh, std::span<const WideNode<W>> nodes, std::span<const TriangleBlock<W>> blocks,
-                  const std::string& name);
+                  const std::string& name, bool parallel = false);
 
 }  // namespace mq::detail

@@ -197,11 +197,11 @@ void check_checksums(std::span<const std::byte> bytes, const FileHeader& h, cons
 
 template <int W>
 Scene make_bvh(std::span<const std::byte> bytes, const FileHeader& h, Mesh mesh, std::shared_ptr<const void> owner,
-               const Reader& r) {
+               const Reader& r, bool parallel) {
   if (h.block_width != W) r.fail("block width " + n2s(h.block_width) + " != node width " + n2s(W));
   const auto nodes = require_section<detail::WideNode<W>>(bytes, h, SectionKind::bvh_nodes, r);
   const auto blocks = require_section<detail::TriangleBlock<W>>(bytes, h, SectionKind::bvh_blocks, r);
-  detail::validate_bvh<W>(mesh, nodes, blocks, r.name);
+  detail::validate_bvh<W>(mesh, nodes, blocks, r.name, parallel);
   detail::BvhArrays<W> arrays{nodes, blocks, std::move(owner), options_of(h), h.build_seconds};
   return Scene(std::make_shared<const detail::BvhScene<W>>(std::move(mesh), std::move(arrays)));
 }
@@ -241,7 +241,7 @@ Scene make_kdtree(std::span<const std::byte> bytes, const FileHeader& h, Mesh me
 }
 
 // The mesh and the structure on top of it, every index, range and id checked (the checksums separately).
-Scene make_scene(const detail::FileBytes& file, const FileHeader& h, const Reader& r) {
+Scene make_scene(const detail::FileBytes& file, const FileHeader& h, const Reader& r, bool parallel) {
   const std::span<const std::byte> bytes = file.bytes;
   const auto positions = require_section<Vec3>(bytes, h, SectionKind::positions, r);
   const auto indices = require_section<std::uint32_t>(bytes, h, SectionKind::indices, r);
@@ -266,8 +266,8 @@ Scene make_scene(const detail::FileBytes& file, const FileHeader& h, const Reade
                                  : Scene(detail::make_bbox_scene(std::move(mesh), o));
   }
   if (h.section_count != 4) r.fail("bvh tree file needs exactly 4 sections, has " + n2s(h.section_count));
-  if (h.node_width == 4) return make_bvh<4>(bytes, h, std::move(mesh), file.owner, r);
-  if (h.node_width == 8) return make_bvh<8>(bytes, h, std::move(mesh), file.owner, r);
+  if (h.node_width == 4) return make_bvh<4>(bytes, h, std::move(mesh), file.owner, r, parallel);
+  if (h.node_width == 8) return make_bvh<8>(bytes, h, std::move(mesh), file.owner, r, parallel);
   r.fail("unsupported node width " + n2s(h.node_width));
 }
 
@@ -284,7 +284,7 @@ Scene parse(const detail::FileBytes& file, const std::string& name, int threads)
   return detail::with_threads(threads, [&] {
     if (detail::resolve_threads(threads) == 1) {
       check_checksums(bytes, h, r);
-      return make_scene(file, h, r);
+      return make_scene(file, h, r, false);
     }
     std::exception_ptr checksum_error, structure_error;
     std::optional<Scene> scene;
@@ -298,7 +298,7 @@ Scene parse(const detail::FileBytes& file, const std::string& name, int threads)
         },
         [&] {
           try {
-            scene = make_scene(file, h, r);
+            scene = make_scene(file, h, r, true);
           } catch (...) {
             structure_error = std::current_exception();
           }
