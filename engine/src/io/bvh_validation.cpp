@@ -4,18 +4,19 @@
 #include <atomic>
 #include <cstdint>
 #include <cstring>
-#include <exception>
+#include <memory>
 #include <vector>
 
 #include "build/executor.hpp"
+#include "io/file_bytes.hpp"
 #include "meshquery/types.hpp"
 
-// validate_bvh in two passes plus a count, with bit sets as the only scratch memory (fresh scratch pages can cost
-// more than the checks they would serve). Pass 1 streams the blocks in array order and compares each stored
-// triangle with the mesh; pass 2 walks the tree depth-first, streaming the blocks again (in leaf order, which is
-// block order for the builder's files) for the leaf bounds. Fast paths accumulate failures without branching per
-// lane; a failing block is re-checked lane by lane, which names the first bad lane. In parallel, pass 1 runs in
-// chunks on every thread (atomic bit set) beside pass 2; a failure there is re-run in order for its message.
+// validate_bvh in two passes plus a count, with bit sets and one box per block as scratch (uninitialised, on huge
+// pages: fresh small scratch pages can cost more than the checks they serve). Pass 1 streams the blocks in array
+// order, compares each stored triangle with the mesh and records each block's bounds; pass 2 walks the tree
+// depth-first over those bounds. Fast paths accumulate failures without branching per lane; a failing block is
+// re-checked lane by lane, which names the first bad lane. In parallel, pass 1 runs in chunks on every thread
+// (atomic bit set); a failure there is re-run in order for its message.
 
 namespace mq::detail {
 namespace {
@@ -67,6 +68,11 @@ std::uint32_t bits_of(float f) {
   return u;
 }
 
+// The exact bounds of one block's stored (non-padding) triangles; inverted when the block holds none.
+struct BlockBox {
+  float lo[3], hi[3];
+};
+
 std::string at(std::size_t node, int lane) {
   return "node " + std::to_string(node) + " lane " + std::to_string(lane);
 }
@@ -77,8 +83,10 @@ std::string at(std::size_t node, int lane) {
 template <int W>
 class BlockCheck {
  public:
-  BlockCheck(const Mesh& mesh, std::span<const TriangleBlock<W>> blocks, const Walk& walk, bool concurrent)
-      : mesh_(mesh), blocks_(blocks), walk_(walk), prim_seen_(mesh.triangle_count(), concurrent) {}
+  /// Writes each good block's bounds to boxes[b] (blocks.size() entries).
+  BlockCheck(const Mesh& mesh, std::span<const TriangleBlock<W>> blocks, BlockBox* boxes, const Walk& walk,
+             bool concurrent)
+      : mesh_(mesh), blocks_(blocks), boxes_(boxes), walk_(walk), prim_seen_(mesh.triangle_count(), concurrent) {}
 
   /// Checks every block in order; returns the number of stored (non-padding) lanes. Throws on the first bad lane.
   std::size_t run() { return run_range(0, blocks_.size(), true); }
@@ -89,7 +97,7 @@ class BlockCheck {
     std::size_t stored = 0;
     for (std::size_t b = begin; b < end; ++b) {
       bool marking = false;
-      if (!check_block_fast(blocks_[b], marking, stored)) {
+      if (!check_block_fast(blocks_[b], marking, stored, boxes_[b])) {
         if (!report) return SIZE_MAX;
         check_block_slow(b, marking);  // throws
       }
@@ -103,27 +111,28 @@ class BlockCheck {
   // Straight-line loops over the W lanes (independent loads, no branch per lane): true when every lane is padding
   // or an in-range, not yet seen prim whose stored corners are bitwise the mesh's and usable; then marks the prims.
   // `marking` tells the slow path that only the marking (a prim repeated inside the block) failed.
-  bool check_block_fast(const TriangleBlock<W>& blk, bool& marking, std::size_t& stored_lanes) {
+  bool check_block_fast(const TriangleBlock<W>& blk, bool& marking, std::size_t& stored_lanes, BlockBox& box) {
     const std::size_t tris = mesh_.triangle_count();
     const std::uint32_t* indices = mesh_.indices().data();
     const auto* positions = reinterpret_cast<const std::uint32_t*>(mesh_.positions().data());
     const std::uint32_t max_bits = bits_of(max_coordinate);
-    const float* stored[3][3] = {{blk.v0_x, blk.v0_y, blk.v0_z}, {blk.v1_x, blk.v1_y, blk.v1_z},
-                                 {blk.v2_x, blk.v2_y, blk.v2_z}};
+    // Bitwise difference and "not usable" (NaN, inf or beyond max_coordinate: |bits| > max_bits) of one coordinate.
+    const auto differs = [max_bits](std::uint32_t mesh_bits, float stored) {
+      return (mesh_bits ^ bits_of(stored)) | static_cast<std::uint32_t>((mesh_bits & 0x7FFFFFFFu) > max_bits);
+    };
     std::uint32_t bad = 0;
     for (int k = 0; k < W; ++k) {
       const std::uint32_t p = blk.prim[k];
       if (p == invalid_prim) continue;
       if (p >= tris) return false;
       const std::uint32_t* tri = indices + 3 * std::size_t{p};
-      for (int c = 0; c < 3; ++c) {
-        const std::uint32_t* v = positions + 3 * std::size_t{tri[c]};
-        for (int a = 0; a < 3; ++a) {
-          bad |= v[a] ^ bits_of(stored[c][a][k]);
-          bad |= (v[a] & 0x7FFFFFFFu) > max_bits;  // not usable: NaN, inf or beyond max_coordinate
-        }
-      }
-      bad |= prim_seen_.test(p);
+      const std::uint32_t* v0 = positions + 3 * std::size_t{tri[0]};
+      const std::uint32_t* v1 = positions + 3 * std::size_t{tri[1]};
+      const std::uint32_t* v2 = positions + 3 * std::size_t{tri[2]};
+      bad |= differs(v0[0], blk.v0_x[k]) | differs(v0[1], blk.v0_y[k]) | differs(v0[2], blk.v0_z[k]) |
+             differs(v1[0], blk.v1_x[k]) | differs(v1[1], blk.v1_y[k]) | differs(v1[2], blk.v1_z[k]) |
+             differs(v2[0], blk.v2_x[k]) | differs(v2[1], blk.v2_y[k]) | differs(v2[2], blk.v2_z[k]) |
+             static_cast<std::uint32_t>(prim_seen_.test(p));
     }
     if (bad != 0) return false;
     marking = true;
@@ -133,7 +142,26 @@ class BlockCheck {
       if (prim_seen_.test_and_set(p)) return false;  // a repeat inside the block (or, concurrently, elsewhere)
       ++stored_lanes;
     }
+    box = bounds_of(blk);
     return true;
+  }
+
+  // Per-lane minima and maxima (independent across lanes, so they vectorise), then reduced.
+  static BlockBox bounds_of(const TriangleBlock<W>& blk) {
+    float lo[3][W], hi[3][W];
+    for (int k = 0; k < W; ++k) {
+      const bool used = blk.prim[k] != invalid_prim;
+      lo[0][k] = used ? std::min(std::min(blk.v0_x[k], blk.v1_x[k]), blk.v2_x[k]) : inf;
+      lo[1][k] = used ? std::min(std::min(blk.v0_y[k], blk.v1_y[k]), blk.v2_y[k]) : inf;
+      lo[2][k] = used ? std::min(std::min(blk.v0_z[k], blk.v1_z[k]), blk.v2_z[k]) : inf;
+      hi[0][k] = used ? std::max(std::max(blk.v0_x[k], blk.v1_x[k]), blk.v2_x[k]) : -inf;
+      hi[1][k] = used ? std::max(std::max(blk.v0_y[k], blk.v1_y[k]), blk.v2_y[k]) : -inf;
+      hi[2][k] = used ? std::max(std::max(blk.v0_z[k], blk.v1_z[k]), blk.v2_z[k]) : -inf;
+    }
+    BlockBox box{{inf, inf, inf}, {-inf, -inf, -inf}};
+    for (int a = 0; a < 3; ++a)
+      for (int k = 0; k < W; ++k) box.lo[a] = std::min(box.lo[a], lo[a][k]), box.hi[a] = std::max(box.hi[a], hi[a][k]);
+    return box;
   }
 
   // The lane-by-lane check of a block the fast path rejected; always throws. Before marking no prim of the block
@@ -168,6 +196,7 @@ class BlockCheck {
 
   const Mesh& mesh_;
   std::span<const TriangleBlock<W>> blocks_;
+  BlockBox* boxes_;
   const Walk& walk_;
   BitSet prim_seen_;
 };
@@ -178,15 +207,16 @@ class BlockCheck {
 template <int W>
 class TreeWalk {
  public:
-  TreeWalk(std::span<const WideNode<W>> nodes, std::span<const TriangleBlock<W>> blocks, const Walk& walk)
-      : nodes_(nodes), blocks_(blocks), walk_(walk), node_seen_(nodes.size()), block_used_(blocks.size()) {}
+  /// `boxes`: the bounds of every block, from BlockCheck.
+  TreeWalk(std::span<const WideNode<W>> nodes, std::span<const BlockBox> boxes, const Walk& walk)
+      : nodes_(nodes), boxes_(boxes), walk_(walk), node_seen_(nodes.size()), block_used_(boxes.size()) {}
 
   void run() {
     walk_tree();
     if (reached_nodes_ != nodes_.size())
       walk_.fail(std::to_string(nodes_.size() - reached_nodes_) + " nodes are unreachable from the root");
-    if (used_blocks_ != blocks_.size())
-      for (std::size_t b = 0; b < blocks_.size(); ++b)
+    if (used_blocks_ != boxes_.size())
+      for (std::size_t b = 0; b < boxes_.size(); ++b)
         if (!block_used_.test(b)) walk_.fail("block " + std::to_string(b) + " belongs to no leaf");
   }
 
@@ -247,45 +277,24 @@ class TreeWalk {
 
   // Exact bounds of one leaf's stored triangles (padding lanes excluded); marks its blocks.
   Aabb leaf_bounds(std::uint32_t first, std::uint32_t count, std::size_t node, int node_lane) {
-    if (std::uint64_t{first} + count > blocks_.size())
+    if (std::uint64_t{first} + count > boxes_.size())
       walk_.fail(at(node, node_lane) + ": leaf blocks [" + std::to_string(first) + ", " +
-                 std::to_string(std::uint64_t{first} + count) + ") exceed the " + std::to_string(blocks_.size()) +
+                 std::to_string(std::uint64_t{first} + count) + ") exceed the " + std::to_string(boxes_.size()) +
                  " blocks");
-    // Per-lane minima and maxima (independent across lanes, so they vectorise), reduced at the end.
-    float lo[3][W], hi[3][W];
-    for (int a = 0; a < 3; ++a)
-      for (int k = 0; k < W; ++k) lo[a][k] = inf, hi[a][k] = -inf;
+    Aabb box;
     for (std::uint32_t b = first; b < first + count; ++b) {
       if (block_used_.test_and_set(b))
         walk_.fail(at(node, node_lane) + ": block " + std::to_string(b) + " belongs to two leaves");
       ++used_blocks_;
-      const TriangleBlock<W>& blk = blocks_[b];
-      for (int k = 0; k < W; ++k) {
-        const bool used = blk.prim[k] != invalid_prim;
-        const float min_x = std::min(std::min(blk.v0_x[k], blk.v1_x[k]), blk.v2_x[k]);
-        const float min_y = std::min(std::min(blk.v0_y[k], blk.v1_y[k]), blk.v2_y[k]);
-        const float min_z = std::min(std::min(blk.v0_z[k], blk.v1_z[k]), blk.v2_z[k]);
-        const float max_x = std::max(std::max(blk.v0_x[k], blk.v1_x[k]), blk.v2_x[k]);
-        const float max_y = std::max(std::max(blk.v0_y[k], blk.v1_y[k]), blk.v2_y[k]);
-        const float max_z = std::max(std::max(blk.v0_z[k], blk.v1_z[k]), blk.v2_z[k]);
-        lo[0][k] = std::min(lo[0][k], used ? min_x : inf);
-        lo[1][k] = std::min(lo[1][k], used ? min_y : inf);
-        lo[2][k] = std::min(lo[2][k], used ? min_z : inf);
-        hi[0][k] = std::max(hi[0][k], used ? max_x : -inf);
-        hi[1][k] = std::max(hi[1][k], used ? max_y : -inf);
-        hi[2][k] = std::max(hi[2][k], used ? max_z : -inf);
-      }
-    }
-    Aabb box;
-    for (int k = 0; k < W; ++k) {
-      box.lo = {std::min(box.lo.x, lo[0][k]), std::min(box.lo.y, lo[1][k]), std::min(box.lo.z, lo[2][k])};
-      box.hi = {std::max(box.hi.x, hi[0][k]), std::max(box.hi.y, hi[1][k]), std::max(box.hi.z, hi[2][k])};
+      const BlockBox& bb = boxes_[b];
+      box.lo = {std::min(box.lo.x, bb.lo[0]), std::min(box.lo.y, bb.lo[1]), std::min(box.lo.z, bb.lo[2])};
+      box.hi = {std::max(box.hi.x, bb.hi[0]), std::max(box.hi.y, bb.hi[1]), std::max(box.hi.z, bb.hi[2])};
     }
     return box;
   }
 
   std::span<const WideNode<W>> nodes_;
-  std::span<const TriangleBlock<W>> blocks_;
+  std::span<const BlockBox> boxes_;
   const Walk& walk_;
   BitSet node_seen_, block_used_;
   std::size_t reached_nodes_ = 0, used_blocks_ = 0;
@@ -328,19 +337,28 @@ void validate_bvh(const Mesh& mesh, std::span<const WideNode<W>> nodes, std::spa
     return;
   }
   if (nodes.size() > 0x7FFFFFFFull) walk.fail("more nodes than 31-bit child references can address");
+  // Scratch for the block bounds, uninitialised: from the heap when small (reused memory), on huge pages when
+  // large (fresh 4 KiB pages would cost more than the checks).
+  const std::size_t scratch_bytes = blocks.size() * sizeof(BlockBox);
+  std::unique_ptr<BlockBox[]> heap_boxes;
+  std::unique_ptr<AlignedBuffer> huge_boxes;
+  if (scratch_bytes >= AlignedBuffer::huge_page) huge_boxes = std::make_unique<AlignedBuffer>(scratch_bytes);
+  else heap_boxes.reset(new BlockBox[blocks.size()]);
+  BlockBox* boxes = huge_boxes ? reinterpret_cast<BlockBox*>(huge_boxes->data) : heap_boxes.get();
+  const std::span<const BlockBox> box_span(boxes, blocks.size());
   if (!parallel) {
-    BlockCheck<W> block_check(mesh, blocks, walk, false);
+    BlockCheck<W> block_check(mesh, blocks, boxes, walk, false);
     const std::size_t stored = block_check.run();
-    TreeWalk<W>(nodes, blocks, walk).run();
+    TreeWalk<W>(nodes, box_span, walk).run();
     check_complete(mesh, stored, block_check.prims_seen(), walk);
     return;
   }
-  // The block pass in chunks on all threads, beside the tree walk and the finite count. The outcome is decided
-  // here; the message of a failure comes from re-running the sequential order, so it is the same for every count.
-  BlockCheck<W> block_check(mesh, blocks, walk, true);
+  // The block pass in chunks on all threads, beside the finite count; then the tree walk. The outcome is decided
+  // here; the message of a block failure comes from re-running the blocks in order, so it is the same for every
+  // thread count.
+  BlockCheck<W> block_check(mesh, blocks, boxes, walk, true);
   std::atomic<std::size_t> stored{0};
   std::atomic<bool> blocks_bad{false};
-  std::exception_ptr walk_error;
   std::size_t finite = 0;
   parallel_invoke(
       [&] {
@@ -351,16 +369,9 @@ void validate_bvh(const Mesh& mesh, std::span<const WideNode<W>> nodes, std::spa
           else stored.fetch_add(n, std::memory_order_relaxed);
         });
       },
-      [&] {
-        try {
-          TreeWalk<W>(nodes, blocks, walk).run();
-        } catch (...) {
-          walk_error = std::current_exception();
-        }
-        finite = count_finite_triangles(mesh);
-      });
-  if (blocks_bad.load()) BlockCheck<W>(mesh, blocks, walk, false).run();  // throws the first bad lane
-  if (walk_error) std::rethrow_exception(walk_error);
+      [&] { finite = count_finite_triangles(mesh); });
+  if (blocks_bad.load()) BlockCheck<W>(mesh, blocks, boxes, walk, false).run();  // throws the first bad lane
+  TreeWalk<W>(nodes, box_span, walk).run();
   check_complete(mesh, stored.load(), block_check.prims_seen(), walk, finite);
 }
 

@@ -15,32 +15,6 @@
 namespace mq::detail {
 namespace {
 
-// An owned, page-aligned buffer from an anonymous mapping, never value-initialised. Large buffers ask for
-// transparent huge pages: first-touching a fresh 4 KiB page is the dominant cost of reading a big file into memory
-// (one fault per page; under virtualisation each costs several microseconds), and 2 MiB pages cut the faults 512x.
-// Where huge pages are unavailable madvise fails harmlessly and ordinary pages are used.
-struct AlignedBuffer {
-  static constexpr std::size_t huge_page = std::size_t{2} << 20;
-  void* region = nullptr;
-  std::size_t region_size = 0;
-  std::byte* data = nullptr;
-  explicit AlignedBuffer(std::size_t size) {
-    const bool huge = size >= huge_page;
-    region_size = (size == 0 ? 64 : size) + (huge ? huge_page : 0);
-    region = ::mmap(nullptr, region_size, PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS, -1, 0);
-    if (region == MAP_FAILED) throw std::bad_alloc();
-    auto start = reinterpret_cast<std::uintptr_t>(region);
-    if (huge) start = (start + huge_page - 1) & ~(std::uintptr_t{huge_page} - 1);
-    data = reinterpret_cast<std::byte*>(start);
-#ifdef MADV_HUGEPAGE
-    if (huge) ::madvise(data, size & ~(huge_page - 1), MADV_HUGEPAGE);
-#endif
-  }
-  ~AlignedBuffer() { ::munmap(region, region_size); }
-  AlignedBuffer(const AlignedBuffer&) = delete;
-  AlignedBuffer& operator=(const AlignedBuffer&) = delete;
-};
-
 struct Mapping {
   void* data = nullptr;
   std::size_t size = 0;
@@ -70,6 +44,21 @@ std::size_t open_regular(const std::string& path, Descriptor& d) {
 }
 
 }  // namespace
+
+AlignedBuffer::AlignedBuffer(std::size_t size) {
+  const bool huge = size >= huge_page;
+  region_size = (size == 0 ? 64 : size) + (huge ? huge_page : 0);
+  region = ::mmap(nullptr, region_size, PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS, -1, 0);
+  if (region == MAP_FAILED) throw std::bad_alloc();
+  auto start = reinterpret_cast<std::uintptr_t>(region);
+  if (huge) start = (start + huge_page - 1) & ~(std::uintptr_t{huge_page} - 1);
+  data = reinterpret_cast<std::byte*>(start);
+#ifdef MADV_HUGEPAGE
+  if (huge) ::madvise(data, size & ~(huge_page - 1), MADV_HUGEPAGE);
+#endif
+}
+
+AlignedBuffer::~AlignedBuffer() { ::munmap(region, region_size); }
 
 FileBytes map_file(const std::string& path) {
   Descriptor d;

@@ -7,6 +7,21 @@
 
 namespace mq::detail {
 
+/// An owned buffer from an anonymous mapping, never value-initialised (contents start as zero pages). Large buffers
+/// are 2 MiB aligned and ask for transparent huge pages: first-touching a fresh 4 KiB page is the dominant cost of
+/// reading a big file into memory (one fault per page; under virtualisation each costs microseconds), and 2 MiB
+/// pages cut the faults 512x. Where huge pages are unavailable madvise fails harmlessly. Throws std::bad_alloc.
+struct AlignedBuffer {
+  static constexpr std::size_t huge_page = std::size_t{2} << 20;
+  void* region = nullptr;
+  std::size_t region_size = 0;
+  std::byte* data = nullptr;  ///< 64-byte aligned (page aligned), at least `size` bytes
+  explicit AlignedBuffer(std::size_t size);
+  ~AlignedBuffer();
+  AlignedBuffer(const AlignedBuffer&) = delete;
+  AlignedBuffer& operator=(const AlignedBuffer&) = delete;
+};
+
 struct FileBytes {
   std::shared_ptr<const void> owner;  ///< the mapping or buffer; shared with the Scene built on it
   std::span<const std::byte> bytes;   ///< 64-byte aligned start (page aligned for a mapping)
