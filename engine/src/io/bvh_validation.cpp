@@ -120,15 +120,29 @@ class BlockCheck {
     const auto differs = [max_bits](std::uint32_t mesh_bits, float stored) {
       return (mesh_bits ^ bits_of(stored)) | static_cast<std::uint32_t>((mesh_bits & 0x7FFFFFFFu) > max_bits);
     };
+    if (tris == 0) {  // no mesh to read: only padding lanes are valid
+      for (int k = 0; k < W; ++k)
+        if (blk.prim[k] != invalid_prim) return false;
+      box = bounds_of(blk);
+      marking = true;
+      return true;
+    }
+    // Round 1: every lane's index triple (independent loads; padding lanes read triangle 0's, unused); round 2:
+    // the corners. Two rounds of independent loads let the cache misses of all lanes overlap.
+    std::uint32_t corner[3][W];
+    for (int k = 0; k < W; ++k) {
+      const std::uint32_t p = blk.prim[k];
+      if (p != invalid_prim && p >= tris) return false;
+      const std::size_t at = 3 * std::size_t{p < tris ? p : 0};
+      corner[0][k] = indices[at], corner[1][k] = indices[at + 1], corner[2][k] = indices[at + 2];
+    }
     std::uint32_t bad = 0;
     for (int k = 0; k < W; ++k) {
       const std::uint32_t p = blk.prim[k];
       if (p == invalid_prim) continue;
-      if (p >= tris) return false;
-      const std::uint32_t* tri = indices + 3 * std::size_t{p};
-      const std::uint32_t* v0 = positions + 3 * std::size_t{tri[0]};
-      const std::uint32_t* v1 = positions + 3 * std::size_t{tri[1]};
-      const std::uint32_t* v2 = positions + 3 * std::size_t{tri[2]};
+      const std::uint32_t* v0 = positions + 3 * std::size_t{corner[0][k]};
+      const std::uint32_t* v1 = positions + 3 * std::size_t{corner[1][k]};
+      const std::uint32_t* v2 = positions + 3 * std::size_t{corner[2][k]};
       bad |= differs(v0[0], blk.v0_x[k]) | differs(v0[1], blk.v0_y[k]) | differs(v0[2], blk.v0_z[k]) |
              differs(v1[0], blk.v1_x[k]) | differs(v1[1], blk.v1_y[k]) | differs(v1[2], blk.v1_z[k]) |
              differs(v2[0], blk.v2_x[k]) | differs(v2[1], blk.v2_y[k]) | differs(v2[2], blk.v2_z[k]) |
