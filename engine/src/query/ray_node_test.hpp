@@ -16,6 +16,7 @@
 // use the robust form t = (plane - org) * rdir with rdir = +-inf, where 0 * inf = NaN (ray in a slab's plane) is
 // dropped by NaN-ignoring min/max (Williams et al. 2005, "An Efficient and Robust Ray-Box Intersection
 // Algorithm"): exact semantics for axis-parallel rays, at one extra subtract per slab.
+#include <array>
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
@@ -62,12 +63,21 @@ inline NodeRay make_node_ray(const Ray& r) {
   const std::uint32_t finite_rdir = simd::movemask<4>(simd::abs<4>(rdir) < v4(inf)) & 7u;
   const std::uint32_t c_ok = simd::movemask<4>(simd::abs<4>(c) + (pad + pad) < v4(1e37f)) & 7u;
   const std::uint32_t neg = simd::sign_bits<4>(d) & 7u;  // sign bits, -0 included
+  // Octant: a non-negative direction enters through lo and leaves through hi. Offsets: lo_x = 0, lo_y = W,
+  // lo_z = 2W, hi_x = 3W, ...; one table row per octant.
+  static constexpr auto offsets = [] {
+    std::array<std::array<int, 6>, 8> t{};
+    for (int o = 0; o < 8; ++o)
+      for (int k = 0; k < 3; ++k) {
+        const bool nk = (o >> k) & 1;
+        t[o][k] = (nk ? 3 + k : k) * W;
+        t[o][3 + k] = (nk ? k : 3 + k) * W;
+      }
+    return t;
+  }();
   for (int k = 0; k < 3; ++k) {
-    // Octant: a non-negative direction enters through lo and leaves through hi. Offsets: lo_x = 0, lo_y = W,
-    // lo_z = 2W, hi_x = 3W, ...
-    const bool nk = (neg >> k) & 1u;
-    n.near_off[k] = (nk ? 3 + k : k) * W;
-    n.far_off[k] = (nk ? k : 3 + k) * W;
+    n.near_off[k] = offsets[neg][k];
+    n.far_off[k] = offsets[neg][3 + k];
   }
   n.robust = (finite_rdir & c_ok) != 7u;
   n.valid = ray_is_valid(r) && finite_rdir != 0;

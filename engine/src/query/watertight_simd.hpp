@@ -6,6 +6,7 @@
 // functions have an uncertain sign (the ray passes within rounding error of an edge or vertex) are redone by the
 // scalar function itself, which recomputes them in double; that keeps the result bitwise identical too.
 #include <cfloat>
+#include <new>
 #include <cstdint>
 
 #include "bvh/triangle_block.hpp"
@@ -44,26 +45,36 @@ struct WatertightRayV {
 template <int W>
 class LazyWatertightRay {
  public:
-  explicit LazyWatertightRay(const Ray& r) : ray_(&r) {}
+  explicit LazyWatertightRay(const Ray& r) : ray_(&r) {}  // w_ and v_ stay unset until get()
   /// From an existing setup (packet kernels already made it).
-  explicit LazyWatertightRay(const WatertightRay& w) : ray_(nullptr), w_(w), v_(w_) {}
+  explicit LazyWatertightRay(const WatertightRay& w) : ray_(nullptr) { set(w); }
   LazyWatertightRay(const LazyWatertightRay&) = delete;
   LazyWatertightRay& operator=(const LazyWatertightRay&) = delete;
 
   /// Precondition: the ray is valid (ray_is_valid).
   [[gnu::always_inline]] const WatertightRayV<W>& get() {
     if (ray_) {
-      w_ = make_valid_watertight_ray(*ray_);
-      v_ = WatertightRayV<W>(w_);
+      set(make_valid_watertight_ray(*ray_));
       ray_ = nullptr;
     }
     return v_;
   }
 
  private:
+  // Starts the lifetimes of w_ and v_ (both trivially destructible).
+  [[gnu::always_inline]] void set(const WatertightRay& w) {
+    ::new (static_cast<void*>(&w_)) WatertightRay(w);
+    ::new (static_cast<void*>(&v_)) WatertightRayV<W>(w_);
+  }
+
   const Ray* ray_;
-  WatertightRay w_;
-  WatertightRayV<W> v_;
+  // In unions so that constructing from a Ray writes nothing else (most rays never reach a leaf).
+  union {
+    WatertightRay w_;
+  };
+  union {
+    WatertightRayV<W> v_;
+  };
 };
 
 /// The hits of one ray on one block: bit i of `mask` set <=> lane i is hit at t[i], with barycentrics
