@@ -5,6 +5,7 @@
 #include <cstddef>
 #include <cstdlib>
 #include <new>
+#include <type_traits>
 #include <utility>
 #include <vector>
 
@@ -41,12 +42,16 @@ struct LargeAllocator {
     else
       std::free(p);
   }
-  /// Default-initialisation: `resize(n)` leaves trivial elements unwritten.
+  /// Default-initialisation: `resize(n)` leaves trivial elements unwritten, and so it does trivially copyable
+  /// aggregates (implicit-lifetime types) whose members have default initialisers (a PrimRef's empty box): their
+  /// every element is written by the builder before it is read, and skipping the fill saves a pass over memory.
   template <class U, class... Args>
   void construct(U* p, Args&&... args) {
-    if constexpr (sizeof...(Args) == 0)
-      ::new (static_cast<void*>(p)) U;
-    else
+    if constexpr (sizeof...(Args) == 0) {
+      if constexpr (!(std::is_aggregate_v<U> && std::is_trivially_copyable_v<U> &&
+                      std::is_trivially_destructible_v<U>))
+        ::new (static_cast<void*>(p)) U;
+    } else
       ::new (static_cast<void*>(p)) U(std::forward<Args>(args)...);
   }
   template <class U>

@@ -1,27 +1,16 @@
 #include "build/wide_builder.hpp"
 
 #include <cstring>
+#include <memory>
 #include <string>
 
 #include "build/executor.hpp"
+#include "build/local_tree.hpp"
 
 namespace mq::detail {
 namespace {
 
 constexpr std::size_t parallel_task_threshold = 1u << 12;  // children with more references become parallel tasks
-
-/// A leaf found during the build: its references and where its ChildRef goes once blocks are numbered.
-struct LeafRecord {
-  std::uint32_t first_ref, count;
-  std::uint32_t node, lane;
-};
-
-/// The nodes and leaves one task produced; node indices are local (0 = the task's root).
-template <int W>
-struct LocalTree {
-  LargeVector<WideNode<W>> nodes;
-  LargeVector<LeafRecord> leaves;
-};
 
 template <int W>
 WideNode<W> empty_node() {
@@ -35,26 +24,18 @@ WideNode<W> empty_node() {
   return n;
 }
 
-/// Appends `sub` to `out`, shifting its node indices; returns the index of sub's root in `out`.
+/// Room for the nodes and leaves of a subtree over n references (a guess; the vectors still grow if needed).
 template <int W>
-std::uint32_t splice(LocalTree<W>& out, const LocalTree<W>& sub) {
-  const auto offset = static_cast<std::uint32_t>(out.nodes.size());
-  for (WideNode<W> n : sub.nodes) {
-    for (int i = 0; i < W; ++i)
-      if (ChildRef::is_inner(n.child[i])) n.child[i] += offset;
-    out.nodes.push_back(n);
-  }
-  for (LeafRecord leaf : sub.leaves) {
-    leaf.node += offset;
-    out.leaves.push_back(leaf);
-  }
-  return offset;
+void reserve_for(LocalTree<W>& t, std::size_t n) {
+  t.nodes.reserve(n / (W == 4 ? 8 : 16) + 4);
+  t.leaves.reserve(n / 4 + 4);
 }
 
 template <int W>
 class WideBuilder {
  public:
-  explicit WideBuilder(const BinnedSah& sah) : sah_(sah) {}
+  /// `parallel`: build big children as separate tasks (linked subtrees); else inline. Same tree either way.
+  WideBuilder(const BinnedSah& sah, bool parallel) : sah_(sah), parallel_(parallel) {}
 
   /// Builds the wide node for the planned inner range `r` (and its subtree) into `out`; returns its index.
   std::uint32_t build_node(const BuildRange& r, LocalTree<W>& out) const {
@@ -91,7 +72,7 @@ class WideBuilder {
       n.hi_x[i] = b.hi[0], n.hi_y[i] = b.hi[1], n.hi_z[i] = b.hi[2];
     }
 
-    // Leaves and small subtrees in lane order, here; big subtrees as parallel tasks, spliced in lane order.
+    // Leaves and small subtrees in lane order, here; big subtrees as parallel tasks, linked in lane order.
     int big[W];
     int big_count = 0;
     for (int i = 0; i < count; ++i) {
@@ -106,18 +87,33 @@ class WideBuilder {
         out.nodes[index].child[i] = ChildRef::make_inner(child);
       }
     }
-    if (big_count > 0) {
-      LocalTree<W> sub[W];
+    if (big_count > 0 && !parallel_) {  // the same nodes, in the same order, as linking subtrees built apart
+      for (int j = 0; j < big_count; ++j) {
+        const std::uint32_t child = build_node(kids[big[j]], out);
+        out.nodes[index].child[big[j]] = ChildRef::make_inner(child);
+      }
+    } else if (big_count > 0) {
+      std::unique_ptr<LocalTree<W>> sub[W];
+      for (int j = 0; j < big_count; ++j) {
+        sub[j] = std::make_unique<LocalTree<W>>();
+        reserve_for(*sub[j], kids[big[j]].size());
+      }
       parallel_for(std::size_t(big_count), 1, [&](std::size_t b, std::size_t e) {
-        for (std::size_t j = b; j < e; ++j) build_node(kids[big[j]], sub[j]);
+        for (std::size_t j = b; j < e; ++j) {
+          build_node(kids[big[j]], *sub[j]);
+          sub[j]->finish();
+        }
       });
-      for (int j = 0; j < big_count; ++j) out.nodes[index].child[big[j]] = ChildRef::make_inner(splice(out, sub[j]));
+      for (int j = 0; j < big_count; ++j)
+        out.subs.push_back({std::move(sub[j]), index, static_cast<std::uint32_t>(big[j]), out.nodes.size(),
+                            out.leaves.size()});
     }
     return index;
   }
 
  private:
   const BinnedSah& sah_;
+  bool parallel_;
 };
 
 template <int W>
@@ -149,8 +145,7 @@ WideBvh<W> build_wide_bvh(PrimRefs input, const Mesh& mesh, const SahParams& par
   sah.plan(root);
 
   LocalTree<W> tree;
-  tree.leaves.reserve(refs.size() / 2 + 1);
-  tree.nodes.reserve(refs.size() / (2 * (W - 1)) + 1);
+  reserve_for(tree, refs.size());
   if (root.split.kind == Split::leaf) {
     // The whole tree is one leaf: lane 0 of a root node.
     tree.nodes.push_back(empty_node<W>());
@@ -159,7 +154,16 @@ WideBvh<W> build_wide_bvh(PrimRefs input, const Mesh& mesh, const SahParams& par
     n.hi_x[0] = root.box.hi[0], n.hi_y[0] = root.box.hi[1], n.hi_z[0] = root.box.hi[2];
     tree.leaves.push_back({0, static_cast<std::uint32_t>(refs.size()), 0, 0});
   } else {
-    WideBuilder<W>(sah).build_node(root, tree);
+    WideBuilder<W>(sah, resolve_threads(0) > 1).build_node(root, tree);
+  }
+  tree.finish();
+  if (!tree.subs.empty()) {  // lay the linked subtrees out in their final places: one copy of every node
+    LargeVector<WideNode<W>> nodes(tree.total_nodes);
+    LargeVector<LeafRecord> leaves(tree.total_leaves);
+    flatten(tree, nodes.data(), 0, leaves.data(), 0);
+    tree.nodes = std::move(nodes);
+    tree.leaves = std::move(leaves);
+    tree.subs.clear();
   }
 
   // Number the blocks in leaf order and write the leaf references.

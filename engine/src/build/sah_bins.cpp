@@ -1,0 +1,168 @@
+#include "build/sah_bins.hpp"
+
+#include <bit>
+#include <limits>
+#include <type_traits>
+
+#include "simd/vfloat.hpp"
+
+namespace mq::detail {
+namespace {
+
+/// Grows each reference's bucket on every axis by its box. The bucket index is computed for the three axes at
+/// once with the same float operations as Binner::bin (so partition() agrees bit for bit); each bucket grows by one
+/// 8-lane min of (lo, -hi). `Sets` independent bucket sets take the references in turn (merged at the end), so
+/// consecutive references falling into the same bucket do not wait on each other's store.
+template <int Sets>
+void bin_range(const PrimRef* refs, std::size_t begin, std::size_t end, const Binner& binner, Bins* sets) {
+  using V = simd::vfloat<4>;
+  using V8 = simd::vfloat<8>;
+  for (int s = 0; s < Sets; ++s) sets[s].reset(binner.bins);
+  alignas(16) const float base4[4] = {binner.base[0], binner.base[1], binner.base[2], 0.0f};
+  alignas(16) const float scale4[4] = {binner.scale[0], binner.scale[1], binner.scale[2], 0.0f};
+  alignas(32) const std::uint32_t sign8[8] = {0, 0, 0, 0, 0x80000000u, 0x80000000u, 0x80000000u, 0x80000000u};
+  const V base = simd::load<4>(base4), scale = simd::load<4>(scale4);
+  const V last(binner.last), half(0.5f), zero(0.0f);
+  const simd::vint<8> sign = simd::load_int<8>(sign8);
+  const auto xyz = simd::mask_from_bits<4>(0x7);
+  auto one = [&](const PrimRef& ref, Bins& bins) {
+    const V lo = simd::load<4>(ref.box.lo), hi = simd::load<4>(ref.box.hi);
+    // (lo, -hi) by flipping sign bits: no arithmetic, so the id bits in lane 3 (often denormal floats) are inert.
+    const V8 lo_neg_hi = simd::as_float<8>(simd::as_int<8>(simd::load<8>(ref.box.lo)) ^ sign);
+    const V c = half * simd::select<4>(xyz, lo, zero) + half * hi;
+    V k = (c - base) * scale;
+    k = simd::select<4>(k < last, k, last);  // also maps NaN (inf * 0 on a flat axis) to the last bucket
+    alignas(16) float kf[4];
+    simd::store<4>(kf, k);
+    for (int a = 0; a < 3; ++a) {
+      const int kb = static_cast<int>(kf[a]);
+      float* b = bins.box[a][kb];
+      simd::store<8>(b, simd::min<8>(simd::load<8>(b), lo_neg_hi));
+      ++bins.count[a][kb];
+    }
+  };
+  std::size_t i = begin;
+  for (; i + Sets <= end; i += Sets)
+    for (int s = 0; s < Sets; ++s) one(refs[i + s], sets[s]);
+  for (; i < end; ++i) one(refs[i], sets[0]);
+  for (int s = 1; s < Sets; ++s) sets[0].add(sets[s], binner.bins);
+}
+
+/// Half area of a (lo, -hi) box: lo + (-hi) is the negated extent, exactly, so the products (and the area) have
+/// the bits of BuildBox::half_area_float (T = float) or BuildBox::half_area (T = double) of the same box.
+template <class T>
+T neg_box_area(const float* b) {
+  const T nx = T(b[0]) + T(b[4]), ny = T(b[1]) + T(b[5]), nz = T(b[2]) + T(b[6]);
+  return nx * ny + ny * nz + nz * nx;
+}
+
+/// The half areas of boxes[0, n) ((lo, -hi) boxes; rows up to n rounded up to 8 must be readable). Float: eight
+/// at a time, transposed so each lane computes neg_box_area<float> of one box (same operations, same bits).
+template <class T>
+void neg_box_areas(const float (*boxes)[8], int n, T* out) {
+  if constexpr (std::is_same_v<T, float>) {
+    using V8 = simd::vfloat<8>;
+    alignas(32) float t[8][8];
+    for (int k = 0; k < n; k += 8) {
+      simd::transpose_8x8(boxes[k], t[0], 8);
+      const V8 nx = simd::load<8>(t[0]) + simd::load<8>(t[4]);
+      const V8 ny = simd::load<8>(t[1]) + simd::load<8>(t[5]);
+      const V8 nz = simd::load<8>(t[2]) + simd::load<8>(t[6]);
+      simd::store<8>(out + k, nx * ny + ny * nz + nz * nx);
+    }
+  } else {
+    for (int k = 0; k < n; ++k) out[k] = neg_box_area<double>(boxes[k]);
+  }
+}
+
+}  // namespace
+
+/// Bins [begin, end) into `bins`, with two bucket sets when the range is long enough to pay for the merge.
+void bin_refs(const PrimRef* refs, std::size_t begin, std::size_t end, const Binner& binner, Bins& bins) {
+  if (end - begin >= 128) {
+    Bins sets[2];
+    bin_range<2>(refs, begin, end, binner, sets);
+    bins = sets[0];
+  } else {
+    bin_range<1>(refs, begin, end, binner, &bins);
+  }
+}
+
+/// The binned sweep of every splittable axis. For each plane k (between buckets k and k+1) the cost is
+/// C_i (A_l blocks_l + A_r blocks_r); a plane counts only when bucket k and the right side are not empty (a plane
+/// after an empty bucket has the same sides and cost as the one before it, which wins the tie). The cheapest plane
+/// wins; ties: the lowest axis, then the lowest plane. Updates best_cost / best and returns true when some plane
+/// was taken; `left_box` / `right_box` receive the (lo, -hi) boxes of the winner's sides.
+template <class T>
+bool sweep(const Bins& bins, const bool* splittable, int nb, double ci, int block_shift, double& best_cost,
+           Split& best, float* left_box, float* right_box) {
+  using V8 = simd::vfloat<8>;
+  const int padded = (nb + 7) & ~7;
+  alignas(32) float right[3][max_bins][8];  // right[a][k]: union of buckets k..nb-1
+  alignas(32) float left[3][max_bins][8];   // left[a][k]: union of buckets 0..k
+  std::uint32_t right_count[3][max_bins], left_count[3][max_bins];
+  // Both prefix sweeps, the three axes interleaved (independent min chains); rows past nb padded with empties.
+  for (int a = 0; a < 3; ++a)
+    for (int k = nb; k < padded; ++k) simd::store<8>(left[a][k], V8(inf)), simd::store<8>(right[a][k], V8(inf));
+  {
+    V8 acc[3] = {V8(inf), V8(inf), V8(inf)};
+    std::uint32_t cnt[3] = {0, 0, 0};
+    for (int k = nb - 1; k >= 0; --k)
+      for (int a = 0; a < 3; ++a) {
+        acc[a] = simd::min<8>(acc[a], simd::load<8>(bins.box[a][k]));
+        simd::store<8>(right[a][k], acc[a]);
+        right_count[a][k] = cnt[a] += bins.count[a][k];
+      }
+  }
+  {
+    V8 acc[3] = {V8(inf), V8(inf), V8(inf)};
+    std::uint32_t cnt[3] = {0, 0, 0};
+    for (int k = 0; k < nb; ++k)
+      for (int a = 0; a < 3; ++a) {
+        acc[a] = simd::min<8>(acc[a], simd::load<8>(bins.box[a][k]));
+        simd::store<8>(left[a][k], acc[a]);
+        left_count[a][k] = cnt[a] += bins.count[a][k];
+      }
+  }
+  const std::uint32_t round = (1u << block_shift) - 1;
+  const std::uint64_t inf_bits = std::bit_cast<std::uint64_t>(std::numeric_limits<double>::infinity());
+  bool found = false;
+  for (int a = 0; a < 3; ++a) {
+    if (!splittable[a]) continue;
+    alignas(32) T left_area[max_bins], right_area[max_bins];
+    neg_box_areas<T>(left[a], nb, left_area);
+    neg_box_areas<T>(right[a], nb, right_area);
+    double cost[max_bins];
+    for (int k = 0; k < nb - 1; ++k) {
+      const double c = ci * (double(left_area[k]) * double((left_count[a][k] + round) >> block_shift) +
+                             double(right_area[k + 1]) * double((right_count[a][k + 1] + round) >> block_shift));
+      // Invalid planes cost +inf, chosen with integer masks: a branch here would be unpredictable.
+      const std::uint64_t keep = std::uint64_t{0} - std::uint64_t((bins.count[a][k] != 0) & (right_count[a][k + 1] != 0));
+      cost[k] = std::bit_cast<double>((std::bit_cast<std::uint64_t>(c) & keep) | (inf_bits & ~keep));
+    }
+    int best_k = -1;
+    double axis_best = best_cost;
+    for (int k = 0; k < nb - 1; ++k) {
+      const bool better = cost[k] < axis_best;
+      axis_best = better ? cost[k] : axis_best;
+      best_k = better ? k : best_k;
+    }
+    if (best_k >= 0) {
+      best_cost = axis_best;
+      best.kind = Split::sah;
+      best.axis = a;
+      best.bin = best_k;
+      found = true;
+    }
+  }
+  if (found) {
+    simd::store<8>(left_box, simd::load<8>(left[best.axis][best.bin]));
+    simd::store<8>(right_box, simd::load<8>(right[best.axis][best.bin + 1]));
+  }
+  return found;
+}
+
+template bool sweep<float>(const Bins&, const bool*, int, double, int, double&, Split&, float*, float*);
+template bool sweep<double>(const Bins&, const bool*, int, double, int, double&, Split&, float*, float*);
+
+}  // namespace mq::detail

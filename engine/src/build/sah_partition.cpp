@@ -1,0 +1,118 @@
+// BinnedSah::partition: the in-place split of a range at its planned SAH plane.
+#include <algorithm>
+#include <cstdint>
+#include <vector>
+
+#include "build/binned_sah.hpp"
+#include "build/executor.hpp"
+#include "build/sah_bins.hpp"
+#include "simd/vfloat.hpp"
+
+namespace mq::detail {
+
+/// In-place two-sided partition by bucket; also grows the children's centroid boxes. Returns the split point.
+/// The centroid is computed as in Binner::bin (same float operations), so every reference lands on the side its
+/// bucket was counted on.
+///
+/// Two passes, so that no branch depends on the data: (1) classify every reference into a bit array (bit set: goes
+/// right) and grow both centroid boxes by masked min/max (in fixed parallel chunks for big ranges: min/max merge
+/// exactly in any order); (2) swap the k-th right-goer before the split point with the k-th left-goer from the
+/// end, found by bit scans. These are exactly the pairs Hoare's scan swaps, so the order is the same as a
+/// sequential Hoare partition (Hoare 1962; block-wise classification as in Edelkamp, Weiss 2016, "BlockQuicksort").
+std::size_t BinnedSah::partition(const BuildRange& r, BuildBox& lcbox, BuildBox& rcbox) const {
+  using V = simd::vfloat<4>;
+  const Binner binner(r.cbox, p_.bins);
+  const int axis = r.split.axis;
+  const float base = binner.base[axis], scale = binner.scale[axis];
+  // Bucket int(min(k, last)) <= bin  <=>  k < bin + 1 for k in [0, +inf] (NaN: false, like the last bucket).
+  const float limit_s = float(r.split.bin + 1);
+  const V limit(limit_s);
+  PrimRef* refs = refs_ + r.begin;
+  const std::size_t n = r.size();
+  const std::size_t words = (n + 63) / 64;
+  std::uint64_t stack_bits[64];
+  std::vector<std::uint64_t> heap_bits;
+  std::uint64_t* bits = stack_bits;
+  if (words > 64) {
+    heap_bits.resize(words);
+    bits = heap_bits.data();
+  }
+
+  struct Side {
+    V llo = V(inf), lhi = V(-inf), rlo = V(inf), rhi = V(-inf);
+    std::size_t right = 0;
+  };
+  // Pass 1 over words [wb, we).
+  auto classify = [&](std::size_t wb, std::size_t we, Side& out) {
+    const V half(0.5f), zero(0.0f), pinf(inf), ninf(-inf);
+    const auto xyz = simd::mask_from_bits<4>(0x7);
+    V llo = out.llo, lhi = out.lhi, rlo = out.rlo, rhi = out.rhi;
+    std::size_t right = 0;
+    for (std::size_t w = wb; w < we; ++w) {
+      std::uint64_t m = 0;
+      const std::size_t e = std::min<std::size_t>(64, n - w * 64);
+      const PrimRef* x = refs + w * 64;
+      for (std::size_t b = 0; b < e; ++b) {
+        const V lo = simd::load<4>(x[b].box.lo), hi = simd::load<4>(x[b].box.hi);
+        const V c = half * simd::select<4>(xyz, lo, zero) + half * hi;
+        // The same float operations as bin_range's lane `axis`: 0.5 lo + 0.5 hi, minus base, times scale.
+        const float k = (x[b].centroid(axis) - base) * scale;
+        const auto left = V(k) < limit;
+        m |= std::uint64_t(!(k < limit_s)) << b;
+        llo = simd::min<4>(llo, simd::select<4>(left, c, pinf));
+        lhi = simd::max<4>(lhi, simd::select<4>(left, c, ninf));
+        rlo = simd::min<4>(rlo, simd::select<4>(left, pinf, c));
+        rhi = simd::max<4>(rhi, simd::select<4>(left, ninf, c));
+      }
+      bits[w] = m;
+      right += std::size_t(__builtin_popcountll(m));
+    }
+    out.llo = llo, out.lhi = lhi, out.rlo = rlo, out.rhi = rhi;
+    out.right = right;
+  };
+  Side all;
+  if (n >= parallel_bin_threshold) {
+    constexpr std::size_t chunk_words = bin_chunk / 64;
+    const std::size_t chunks = (words + chunk_words - 1) / chunk_words;
+    std::vector<Side> part(chunks);
+    parallel_for(chunks, 1, [&](std::size_t cb, std::size_t ce) {
+      for (std::size_t c = cb; c < ce; ++c)
+        classify(c * chunk_words, std::min(words, (c + 1) * chunk_words), part[c]);
+    });
+    for (const Side& p : part) {
+      all.llo = simd::min<4>(all.llo, p.llo), all.lhi = simd::max<4>(all.lhi, p.lhi);
+      all.rlo = simd::min<4>(all.rlo, p.rlo), all.rhi = simd::max<4>(all.rhi, p.rhi);
+      all.right += p.right;
+    }
+  } else {
+    classify(0, words, all);
+  }
+  simd::store<4>(lcbox.lo, all.llo), simd::store<4>(lcbox.hi, all.lhi);
+  simd::store<4>(rcbox.lo, all.rlo), simd::store<4>(rcbox.hi, all.rhi);
+
+  // Pass 2: right-goers in [0, mid) pair with left-goers in [mid, n), scanned inwards from both ends.
+  const std::size_t mid = n - all.right;
+  auto below = [](std::size_t k) { return k >= 64 ? ~std::uint64_t{0} : (std::uint64_t{1} << k) - 1; };
+  std::size_t wi = 0, wj = words - 1;
+  std::uint64_t mi = bits[0] & below(mid);                                   // right-goers before mid
+  std::uint64_t mj = ~bits[wj] & below(n - wj * 64) & ~below(mid > wj * 64 ? mid - wj * 64 : 0);  // left-goers after
+  for (;;) {
+    while (mi == 0 && (wi + 1) * 64 < mid) {
+      ++wi;
+      mi = bits[wi] & below(mid - wi * 64);
+    }
+    if (mi == 0) break;  // no right-goer left before mid: then no left-goer is left after it either
+    while (mj == 0) {
+      --wj;
+      mj = ~bits[wj] & ~below(mid > wj * 64 ? mid - wj * 64 : 0);
+    }
+    const std::size_t i = wi * 64 + std::size_t(__builtin_ctzll(mi));
+    const int jb = 63 - __builtin_clzll(mj);
+    std::swap(refs[i], refs[wj * 64 + std::size_t(jb)]);
+    mi &= mi - 1;
+    mj &= ~(std::uint64_t{1} << jb);
+  }
+  return r.begin + mid;
+}
+
+}  // namespace mq::detail
