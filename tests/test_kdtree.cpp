@@ -8,6 +8,8 @@
 
 #include "kdtree/kd_builder.hpp"
 #include "kdtree/kd_clip.hpp"
+#include "kdtree/kd_events.hpp"
+#include "kdtree/kd_sah.hpp"
 #include "kdtree/kdtree_scene.hpp"
 #include "support/scenes.hpp"
 
@@ -405,4 +407,83 @@ TEST_CASE("kdtree: extreme magnitudes (1e30 and 1e-30 scenes, rays from 3e38) eq
     }
   }
   CHECK(hits > 0);
+}
+
+TEST_CASE("kdtree: the split search on kept sorted events equals the per-node sort, through partitions") {
+  using namespace mq::detail;
+  const Mesh meshes[] = {test::random_soup(3, 300), test::grid(6, 5), test::duplicates(40), test::slivers(8, 200),
+                         test::sphere(8, 12, 1.0f, {}, 0.05f), test::subdivide(test::grid(2, 2, 1e-3f, {1e5f, 0, 0}), 2)};
+  const KdCosts costs{};
+  for (const Mesh& mesh : meshes) {
+    // Root references, then a few generations of children split at the exact winner (straddlers re-clipped).
+    std::vector<KdRef> refs;
+    Aabb box;
+    for (std::uint32_t i = 0; i < mesh.triangle_count(); ++i) {
+      const Triangle t = mesh.triangle(i);
+      KdRef r;
+      r.box.grow(t.v0), r.box.grow(t.v1), r.box.grow(t.v2);
+      r.prim = i;
+      box.grow(r.box);
+      refs.push_back(r);
+    }
+    KdEvents events;
+    make_kd_events(refs, events);
+    std::vector<float> scratch;
+    for (int level = 0; level < 6 && refs.size() > 1; ++level) {
+      CAPTURE(level);
+      CAPTURE(refs.size());
+      for (std::uint64_t budget : {std::uint64_t(-1), std::uint64_t(refs.size() + refs.size() / 8)}) {
+        const KdSplit want = find_kd_split_exact(box, refs, costs, budget, scratch);
+        const KdSplit got = find_kd_split_sorted(box, refs.size(), events, costs, budget);
+        REQUIRE(got.axis == want.axis);
+        if (want.axis < 0) continue;
+        CHECK(got.split == want.split);
+        CHECK(got.cost == want.cost);
+        CHECK(got.below == want.below);
+        CHECK(got.above == want.above);
+      }
+      const KdSplit split = find_kd_split_exact(box, refs, costs, std::uint64_t(-1), scratch);
+      if (split.axis < 0) break;
+      // Follow the larger child, as the builder partitions (clipped boxes for references on both sides).
+      Aabb below_box = box, above_box = box;
+      float* below_hi[3] = {&below_box.hi.x, &below_box.hi.y, &below_box.hi.z};
+      float* above_lo[3] = {&above_box.lo.x, &above_box.lo.y, &above_box.lo.z};
+      *below_hi[split.axis] = *above_lo[split.axis] = split.split;
+      KdSides sides;
+      std::vector<KdRef> below, above;
+      for (const KdRef& r : refs) {
+        const bool b = kd_goes_below(r.box, split.axis, split.split), a = kd_goes_above(r.box, split.axis, split.split);
+        sides.side.push_back(b && a ? 2 : b ? 0 : 1);
+        sides.below_index.push_back(static_cast<std::uint32_t>(below.size()));
+        sides.above_index.push_back(static_cast<std::uint32_t>(above.size()));
+        if (b && a) {
+          const Triangle t = mesh.triangle(r.prim);
+          Aabb cb = clip_triangle_to_box(t, below_box), ca = clip_triangle_to_box(t, above_box);
+          if (cb.is_empty()) cb = below_box;
+          if (ca.is_empty()) ca = above_box;
+          below.push_back({cb, r.prim});
+          above.push_back({ca, r.prim});
+        } else {
+          (b ? below : above).push_back(r);
+        }
+      }
+      KdEvents eb, ea;
+      split_kd_events(events, sides, below, above, eb, ea);
+      // The children's lists hold exactly the events of their references, sorted by (position, type).
+      for (auto [child, ev] : {std::pair{&below, &eb}, std::pair{&above, &ea}}) {
+        KdEvents fresh;
+        make_kd_events(*child, fresh);
+        for (int axis = 0; axis < 3; ++axis) {
+          std::vector<KdEvent> got = ev->axis[axis];
+          CHECK(std::is_sorted(got.begin(), got.end(), [](KdEvent x, KdEvent y) { return (x >> 30) < (y >> 30); }));
+          std::sort(got.begin(), got.end());
+          CHECK(got == fresh.axis[axis]);
+        }
+      }
+      const bool go_below = below.size() >= above.size();
+      refs = go_below ? below : above;
+      box = go_below ? below_box : above_box;
+      events = go_below ? eb : ea;
+    }
+  }
 }

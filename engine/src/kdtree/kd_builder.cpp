@@ -11,6 +11,7 @@
 
 #include "build/executor.hpp"
 #include "kdtree/kd_clip.hpp"
+#include "kdtree/kd_events.hpp"
 #include "kdtree/kd_sah.hpp"
 
 namespace mq::detail {
@@ -37,6 +38,7 @@ struct Subtree {
 struct NodeTask {
   Aabb box;
   std::vector<KdRef> refs;
+  KdEvents events;  // sorted bounds of refs, kept for nodes of at most exact_max_refs references (else empty)
   int depth = 0;
   std::uint64_t budget = 0;  // at most this many references in the leaves of this subtree
   int bad_refines = 0;
@@ -79,9 +81,23 @@ void KdBuilder::partition(NodeTask& task, const KdSplit& split, NodeTask& below,
   if (axis == 2) below.box.hi.z = above.box.lo.z = split.split;
   below.refs.reserve(split.below);
   above.refs.reserve(split.above);
-  for (const KdRef& r : task.refs) {
+  // With sorted events: where each reference went, so the children's events follow from the parent's.
+  const bool events = !task.events.empty();
+  KdSides sides;
+  if (events) {
+    sides.side.resize(task.refs.size());
+    sides.below_index.resize(task.refs.size());
+    sides.above_index.resize(task.refs.size());
+  }
+  for (std::size_t i = 0; i < task.refs.size(); ++i) {
+    const KdRef& r = task.refs[i];
     const bool in_below = kd_goes_below(r.box, axis, split.split);
     const bool in_above = kd_goes_above(r.box, axis, split.split);
+    if (events) {
+      sides.side[i] = in_below && in_above ? 2 : in_below ? 0 : 1;
+      sides.below_index[i] = static_cast<std::uint32_t>(below.refs.size());
+      sides.above_index[i] = static_cast<std::uint32_t>(above.refs.size());
+    }
     if (in_below && in_above) {
       // Crossing the plane: exact bounds of the triangle inside each child. When rounding leaves no
       // polygon, fall back to the conservative box of the reference within the child.
@@ -105,6 +121,10 @@ void KdBuilder::partition(NodeTask& task, const KdSplit& split, NodeTask& below,
   std::vector<KdRef>().swap(task.refs);
   if (below.refs.size() != split.below || above.refs.size() != split.above)
     throw Error("kdtree: internal error: split counts disagree with the partition");
+  if (events) {
+    split_kd_events(task.events, sides, below.refs, above.refs, below.events, above.events);
+    task.events = KdEvents{};
+  }
   // Share the spare budget in proportion to the children's sizes (integer arithmetic: deterministic).
   const std::uint64_t used = below.refs.size() + above.refs.size();
   const std::uint64_t spare = task.budget > used ? task.budget - used : 0;
@@ -134,9 +154,10 @@ void KdBuilder::append(Subtree& out, Subtree&& part) {
 void KdBuilder::build(NodeTask task, Subtree& out) const {
   const std::uint64_t n = task.refs.size();
   if (n <= 1 || task.depth >= max_depth_) return make_leaf(task, out);
-  thread_local std::vector<float> scratch;
-  const KdSplit split = n <= exact_max_refs ? find_kd_split_exact(task.box, task.refs, costs_, task.budget, scratch)
-                                            : find_kd_split(task.box, task.refs, bins_, costs_, task.budget);
+  const bool exact = n <= exact_max_refs;
+  if (exact && task.events.empty()) make_kd_events(task.refs, task.events);  // once per exact subtree: then kept
+  const KdSplit split = exact ? find_kd_split_sorted(task.box, n, task.events, costs_, task.budget)
+                              : find_kd_split(task.box, task.refs, bins_, costs_, task.budget);
   if (split.axis < 0) return make_leaf(task, out);
   // pbrt-v3's termination: a split costlier than the leaf is tolerated a few times on a path (it may enable good
   // splits below), but not for small nodes.

@@ -7,39 +7,9 @@
 
 namespace mq::detail {
 
-double kd_box_measure(const Aabb& box, bool use_length) {
-  const double ex = double(box.hi.x) - box.lo.x, ey = double(box.hi.y) - box.lo.y, ez = double(box.hi.z) - box.lo.z;
-  return use_length ? ex + ey + ez : ex * ey + ey * ez + ez * ex;
-}
-
 namespace {
 
 constexpr int max_bins = 32;
-
-// Evaluates the SAH cost of one candidate and keeps it when it is the cheapest so far (ties: the first evaluated).
-struct Evaluator {
-  const Aabb& box;
-  const KdCosts& costs;
-  std::uint64_t budget;
-  std::uint64_t n;
-  bool use_length;
-  double node_measure;
-  KdSplit best;
-
-  void consider(int axis, float s, std::uint64_t below, std::uint64_t above) {
-    if (below + above > budget) return;
-    if (below == n && above == n) return;  // every reference on both sides: pure duplication, no progress
-    Aabb b = box, a = box;
-    if (axis == 0) b.hi.x = a.lo.x = s;
-    if (axis == 1) b.hi.y = a.lo.y = s;
-    if (axis == 2) b.hi.z = a.lo.z = s;
-    const double pb = kd_box_measure(b, use_length) / node_measure;
-    const double pa = kd_box_measure(a, use_length) / node_measure;
-    const double bonus = (below == 0 || above == 0) ? 1.0 - costs.empty_bonus : 1.0;
-    const double cost = costs.traversal + bonus * costs.intersection * (pb * double(below) + pa * double(above));
-    if (best.axis < 0 || cost < best.cost) best = {axis, s, cost, below, above};
-  }
-};
 
 // The candidate planes of one axis: s[1..bins-1] are the inner bin boundaries, s[0] = -inf and s[bins] = +inf.
 // They are non-decreasing (each is lo + extent * (j / bins) in float, a monotone expression in j).
@@ -68,7 +38,7 @@ struct Planes {
 KdSplit find_kd_split(const Aabb& box, std::span<const KdRef> refs, int bins, const KdCosts& costs,
                       std::uint64_t budget) {
   const bool use_length = kd_box_measure(box, false) <= 0.0;
-  Evaluator ev{box, costs, budget, refs.size(), use_length, kd_box_measure(box, use_length), {}};
+  KdSplitEvaluator ev{box, costs, budget, refs.size(), use_length, kd_box_measure(box, use_length), {}};
   if (!(ev.node_measure > 0.0) || !std::isfinite(ev.node_measure)) return ev.best;
   bins = std::clamp(bins, 2, max_bins);
 
@@ -114,7 +84,7 @@ KdSplit find_kd_split(const Aabb& box, std::span<const KdRef> refs, int bins, co
 KdSplit find_kd_split_exact(const Aabb& box, std::span<const KdRef> refs, const KdCosts& costs,
                             std::uint64_t budget, std::vector<float>& scratch) {
   const bool use_length = kd_box_measure(box, false) <= 0.0;
-  Evaluator ev{box, costs, budget, refs.size(), use_length, kd_box_measure(box, use_length), {}};
+  KdSplitEvaluator ev{box, costs, budget, refs.size(), use_length, kd_box_measure(box, use_length), {}};
   if (!(ev.node_measure > 0.0) || !std::isfinite(ev.node_measure)) return ev.best;
   const std::size_t n = refs.size();
   scratch.resize(5 * n);  // lo bounds, hi bounds, planar positions, and up to 2n merged candidates

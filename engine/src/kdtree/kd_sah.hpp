@@ -34,7 +34,37 @@ struct KdSplit {
 
 /// The SAH "area" of a box: the surface area (up to the factor 2), or the total edge length for a flat box with
 /// no area, so that splits of planar and linear geometry are still ranked.
-double kd_box_measure(const Aabb& box, bool use_length);
+inline double kd_box_measure(const Aabb& box, bool use_length) {
+  const double ex = double(box.hi.x) - box.lo.x, ey = double(box.hi.y) - box.lo.y, ez = double(box.hi.z) - box.lo.z;
+  return use_length ? ex + ey + ez : ex * ey + ey * ez + ez * ex;
+}
+
+/// Evaluates the SAH cost of candidate planes of one node and keeps the cheapest (ties: the first evaluated).
+struct KdSplitEvaluator {
+  const Aabb& box;
+  const KdCosts& costs;
+  std::uint64_t budget;
+  std::uint64_t n;
+  bool use_length;
+  double node_measure;
+  KdSplit best;
+
+  /// The plane s on axis with `below` / `above` references on its sides (skipped beyond the budget, or when every
+  /// reference would go to both sides).
+  void consider(int axis, float s, std::uint64_t below, std::uint64_t above) {
+    if (below + above > budget) return;
+    if (below == n && above == n) return;  // every reference on both sides: pure duplication, no progress
+    Aabb b = box, a = box;
+    if (axis == 0) b.hi.x = a.lo.x = s;
+    if (axis == 1) b.hi.y = a.lo.y = s;
+    if (axis == 2) b.hi.z = a.lo.z = s;
+    const double pb = kd_box_measure(b, use_length) / node_measure;
+    const double pa = kd_box_measure(a, use_length) / node_measure;
+    const double bonus = (below == 0 || above == 0) ? 1.0 - costs.empty_bonus : 1.0;
+    const double cost = costs.traversal + bonus * costs.intersection * (pb * double(below) + pa * double(above));
+    if (best.axis < 0 || cost < best.cost) best = {axis, s, cost, below, above};
+  }
+};
 
 /// The cheapest split of `box` over `refs` with below + above <= budget, candidate planes at the `bins` - 1 inner
 /// bin boundaries of each axis; the counts are exact for the planes evaluated. axis == -1 when the box is a point
