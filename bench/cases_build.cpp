@@ -1,5 +1,6 @@
 // Build cases: meshquery's BVH4/BVH8/KD-tree against Embree 3's medium (default, binned SAH) and high quality
 // builders, on 1 thread and on all threads. Counters: Mtris/s and bytes per triangle.
+#include <cstdio>
 #include <set>
 
 #include "bench_cases.hpp"
@@ -26,6 +27,12 @@ bool first_time(const std::string& name) {
   return seen.insert(name).second;
 }
 
+// False on the first call for `name`, true after (the memory target is recorded once per case).
+bool memory_already_recorded(const std::string& name) {
+  static std::set<std::string> seen;
+  return !seen.insert(name).second;
+}
+
 void check_build(const std::string& name, const std::string& scene, const mq::Scene& built) {
 #if MQB_HAVE_EMBREE
   const auto rays = random_rays(bench_mesh(scene), 2048, 99);
@@ -40,7 +47,22 @@ void check_build(const std::string& name, const std::string& scene, const mq::Sc
 #endif
 }
 
-std::string add_mq_build(const std::string& scene, mq::Structure structure, int width, int threads) {
+// The memory target for the big (13M-triangle) scene: the build stays within 4 GiB of peak resident memory
+// (the whole process: the meshes the bench holds included) and tree plus leaf triangles take at most 80 bytes per
+// triangle. Recorded as a check, so the summary lists it and a miss fails the run like a wrong answer.
+void check_memory_target(const std::string& name, std::size_t tris, double bytes, const PeakMemory& peak) {
+  constexpr double max_peak_gib = 4.0, max_bytes_per_tri = 80.0;
+  const double process_peak_gib = static_cast<double>(proc_status_bytes("VmHWM:")) / double(1u << 30);
+  const double rise_gib = static_cast<double>(peak.rise()) / double(1u << 30);
+  const double per_tri = bytes / static_cast<double>(tris);
+  char detail[256];
+  std::snprintf(detail, sizeof detail, "process peak %.2f GiB (build added %.2f GiB; target <= %.0f), %.1f B/tri "
+                "(target <= %.0f)", process_peak_gib, rise_gib, max_peak_gib, per_tri, max_bytes_per_tri);
+  const std::size_t misses = std::size_t(process_peak_gib > max_peak_gib) + std::size_t(per_tri > max_bytes_per_tri);
+  record_check(name + " memory target", 2, misses, detail);
+}
+
+std::string add_mq_build(const std::string& scene, mq::Structure structure, int width, int threads, bool big) {
   const std::string name = case_name("build", scene, "mq." + structure_label(structure, width), threads);
   add_case(name, [=](benchmark::State& st) {
     const mq::Mesh& mesh = mq_mesh(scene);
@@ -63,6 +85,8 @@ std::string add_mq_build(const std::string& scene, mq::Structure structure, int 
       built = mq::Scene::build(mesh, opt);
     }
     tris_counter(st, mesh.triangle_count(), static_cast<double>(built->stats().bytes), peak);
+    if (big && !memory_already_recorded(name))
+      check_memory_target(name, mesh.triangle_count(), static_cast<double>(built->stats().bytes), peak);
   });
   return name;
 }
@@ -94,10 +118,10 @@ void register_build_cases(const SceneCases& s) {
   const std::vector<int> ts = thread_counts();
   for (int t : ts) {
     const std::string tag = ", " + s.scene + " t" + std::to_string(t);
-    const std::string b4 = add_mq_build(s.scene, Structure::bvh, 4, t);
-    const std::string b8 = add_mq_build(s.scene, Structure::bvh, 8, t);
+    const std::string b4 = add_mq_build(s.scene, Structure::bvh, 4, t, s.big);
+    const std::string b8 = add_mq_build(s.scene, Structure::bvh, 8, t, s.big);
     std::string kd;
-    if (!s.big) kd = add_mq_build(s.scene, Structure::kdtree, 1, t);
+    if (!s.big) kd = add_mq_build(s.scene, Structure::kdtree, 1, t, false);
 #if MQB_HAVE_EMBREE
     const std::string em = add_embree_build(s.scene, EmbreeQuality::medium, t);
     add_ratio("build bvh4 vs embree medium" + tag, b4, em, 1.5);
