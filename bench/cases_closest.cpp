@@ -1,8 +1,12 @@
 // Closest-point cases: meshquery against Embree 3's rtcPointQuery (closest-point-on-triangle callback) and CGAL's
 // AABB_tree closest_point_and_primitive, same points; the targets are for one thread.
+// Inside/outside cases: the BVH's hierarchical winding number against the exact O(N) sum (the naive scene's), on
+// the first points of the same set, one thread, answers checked point by point.
 #include <map>
 #include <memory>
 #include <set>
+
+#include <tbb/global_control.h>
 
 #include "bench_cases.hpp"
 #include "bench_compare.hpp"
@@ -135,6 +139,42 @@ std::string add_cgal_closest(const std::string& scene) {
 }
 #endif
 
+/// The points of the inside cases: few, since the exact sum costs O(triangles) per point.
+std::span<const mq::Vec3> inside_points(const std::string& scene) {
+  const auto& pts = query_points(scene);
+  return std::span(pts).first(std::min<std::size_t>(pts.size(), config().quick ? 32 : 256));
+}
+
+std::string add_mq_inside(const std::string& scene, mq::Structure structure, int width) {
+  const std::string label = structure == mq::Structure::naive ? "mq.exact_sum" : "mq." + structure_label(structure, width);
+  const std::string name = case_name("inside", scene, label, 1);
+  add_case(name, [=](benchmark::State& st) {
+    const tbb::global_control one_thread(tbb::global_control::max_allowed_parallelism, 1);
+    const std::span<const mq::Vec3> pts = inside_points(scene);
+    const MqScene& ms = mq_scene(scene, structure, width);
+    if (!ms.scene) return st.SkipWithError(("meshquery: " + ms.error).c_str());
+    std::vector<std::uint8_t> out(pts.size());
+    auto run = [&] {
+      for (std::size_t i = 0; i < pts.size(); ++i) out[i] = ms.scene->contains(pts[i]) ? 1 : 0;
+    };
+    if (first_time(name)) {
+      if (!try_mq(st, run)) return;  // also computes the BVH's moments, outside the timing
+      if (structure != mq::Structure::naive) {
+        const MqScene& exact = mq_scene(scene, mq::Structure::naive, 1);
+        std::size_t bad = 0;
+        for (std::size_t i = 0; i < pts.size(); ++i) bad += out[i] != (exact.scene->contains(pts[i]) ? 1 : 0);
+        record_check(name + " vs exact winding sum", pts.size(), bad, "inside/outside " + std::to_string(bad));
+      }
+    }
+    for (auto _ : st) {
+      run();
+      benchmark::ClobberMemory();
+    }
+    queries_counter(st, pts.size());
+  });
+  return name;
+}
+
 }  // namespace
 
 void register_closest_cases(const SceneCases& s) {
@@ -157,6 +197,13 @@ void register_closest_cases(const SceneCases& s) {
     add_ratio("closest bvh8 vs CGAL AABB_tree, " + sc + " t1", b8, c1, 30);
   }
 #endif
+  if (!s.big) {
+    const std::string exact = add_mq_inside(sc, Structure::naive, 1);
+    add_ratio("inside bvh8 hierarchical vs exact winding sum, " + sc + " t1", add_mq_inside(sc, Structure::bvh, 8),
+              exact, 0);
+    add_ratio("inside bvh4 hierarchical vs exact winding sum, " + sc + " t1", add_mq_inside(sc, Structure::bvh, 4),
+              exact, 0);
+  }
   const std::vector<int> ts = thread_counts();
   if (ts.size() > 1) {
     const int n = ts.back();

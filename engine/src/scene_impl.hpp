@@ -36,6 +36,8 @@ class SceneImpl {
                               const QueryOptions& options) const;
   /// Appends the ids of all triangles within `radius` of p (any order; Scene sorts).
   virtual void triangles_within(Vec3 p, float radius, std::vector<std::uint32_t>& out) const = 0;
+  /// |generalized winding number| > 1/2. Default (query/inside.cpp): the exact O(N) sum. Precondition: p finite.
+  virtual bool contains(Vec3 p) const;
 
  private:
   Mesh mesh_;

@@ -67,10 +67,15 @@ class Scene {
   /// Signed distance to a closed mesh: negative inside (see contains), positive outside,
   /// 0 on the surface; +inf when the scene has no finite triangle or p is not finite. Magnitude: closest_point.
   float signed_distance(Vec3 p) const;
-  /// True when `p` is inside the closed mesh: |generalized winding number| > 1/2 (Jacobson et al. 2013, summed
-  /// over all triangles in double: O(triangles) per call; outward or inward orientation both work). Open or non-manifold meshes get the winding-number
-  /// answer (well defined, but "inside" is then a soft notion); points on the surface: either answer. Not finite
-  /// p or an empty mesh: false.
+  /// True when `p` is inside the closed mesh: |generalized winding number w(p)| > 1/2 (Jacobson et al. 2013;
+  /// outward or inward orientation both work). Naive, bbox and KD-tree scenes sum over all triangles in double
+  /// (O(triangles)). BVH scenes sum hierarchically (Barill et al. 2018): far clusters by a second-order
+  /// expansion with a rigorous error bound, near ones exactly; the bound is refined until w is provably on one
+  /// side of 1/2, else the full sum decides. So the answer equals the full sum's whenever that sum is farther
+  /// than 1e-9 from 1/2 (on a closed mesh: everywhere off the surface); typically O(log triangles) per call.
+  /// The first call on a BVH scene computes per-node moments (about 280 bytes per node slot, O(triangles)).
+  /// Open or non-manifold meshes get the winding-number answer (well defined, but "inside" is then a soft
+  /// notion); points on the surface (or within rounding of it): either answer. Not finite p or empty mesh: false.
   bool contains(Vec3 p) const;
 
   /// Internal: the implementation (for the engine's own modules).

@@ -7,6 +7,7 @@
 // Each .cpp explicitly instantiates the members it defines for W = 4 and W = 8
 // (e.g. `template Hit BvhScene<4>::intersect(const Ray&) const;`).
 #include <memory>
+#include <mutex>
 #include <span>
 
 #include "bvh/triangle_block.hpp"
@@ -14,6 +15,8 @@
 #include "scene_impl.hpp"
 
 namespace mq::detail {
+
+struct WindingMoments;  // query/winding_number_moments.hpp
 
 template <int W>
 struct BvhArrays {
@@ -47,6 +50,10 @@ class BvhScene final : public SceneImpl {
 
   ClosestPoint closest_point(Vec3 p, float max_dist) const override;
   void triangles_within(Vec3 p, float radius, std::vector<std::uint32_t>& out) const override;
+  /// Hierarchical winding number with a rigorous error bound (query/winding_number_tree.hpp).
+  bool contains(Vec3 p) const override;
+  /// Per-slot far-field moments for contains(), computed on first use (thread-safe; also for loaded trees).
+  const WindingMoments& winding_moments() const;
 
   /// Scalar reference traversal (plain C++, no SIMD): the oracle the SIMD kernels are tested against.
   Hit intersect_reference(const Ray& ray) const;
@@ -54,6 +61,8 @@ class BvhScene final : public SceneImpl {
 
  private:
   BvhArrays<W> arrays_;
+  mutable std::once_flag moments_once_;
+  mutable std::shared_ptr<const WindingMoments> moments_;
 };
 
 

@@ -8,8 +8,6 @@
 
 namespace mq::detail {
 
-namespace {
-
 double solid_angle(Vec3 p, const Triangle& t) {
   const double ax = double(t.v0.x) - p.x, ay = double(t.v0.y) - p.y, az = double(t.v0.z) - p.z;
   const double bx = double(t.v1.x) - p.x, by = double(t.v1.y) - p.y, bz = double(t.v1.z) - p.z;
@@ -22,8 +20,6 @@ double solid_angle(Vec3 p, const Triangle& t) {
                      (cx * ax + cy * ay + cz * az) * lb;
   return 2.0 * std::atan2(det, den);  // atan2(0, 0) = 0
 }
-
-}  // namespace
 
 double winding_number(const Mesh& mesh, Vec3 p) {
   constexpr std::size_t chunk = 4096;

@@ -8,6 +8,10 @@
 
 namespace mq::detail {
 
+/// Signed solid angle (steradians, in (-2 pi, 2 pi]) of triangle t seen from p, positive when p is on the side
+/// opposite its normal (v1 - v0) x (v2 - v0); by Van Oosterom and Strackee 1983 in double (see below).
+double solid_angle(Vec3 p, const Triangle& t);
+
 /// Winding number of `mesh` at p, summed in double over every finite triangle (O(triangles), parallel over
 /// fixed chunks with an ordered reduction, so the result does not depend on the thread count). Solid angles by
 /// Van Oosterom and Strackee 1983: tan(omega/2) = det(a, b, c) / (|a||b||c| + (a.b)|c| + (b.c)|a| + (c.a)|b|),
