@@ -1,7 +1,8 @@
 // The packet frustum (engine/src/query/packet_frustum.hpp) must be conservative: every child box that some ray's
 // own packet box test accepts is kept. Checked directly on boxes built to touch the rays exactly (degenerate
 // boxes at points on a ray, boxes whose face holds the ray's entry point), far from the origin too, and on random
-// boxes; the end-to-end packet-vs-single comparisons live in test_ray_kernels.cpp.
+// boxes; its per-child entry bound must lie below every hitting ray's entry distance. The end-to-end
+// packet-vs-single comparisons live in test_ray_kernels.cpp.
 #include <doctest/doctest.h>
 
 #include <cmath>
@@ -80,7 +81,10 @@ void check_conservative(double offset, bool jitter, float spread) {
     }
     for (std::size_t first = 0; first < boxes.size(); first += W) {
       const WideNode<W> node = make_node<W>(boxes, first);
-      const std::uint32_t frustum = frustum_children<W>(node, f, inf);
+      simd::vfloat<W> entry;
+      const std::uint32_t frustum = frustum_children<W>(node, f, inf, entry);
+      alignas(64) float bound[W];
+      simd::store<W>(bound, entry);
       for (int k = 0; k < W; ++k) {
         if (ChildRef::is_empty(node.child[k])) continue;
         alignas(64) float tnear[P];
@@ -93,6 +97,16 @@ void check_conservative(double offset, bool jitter, float spread) {
         CAPTURE(offset);
         CAPTURE(first + k);
         CHECK(((frustum >> k) & 1u) == 1u);
+        // The entry bound (the coherent traversal's sort and cull key) is below every hitting ray's entry.
+        for (std::uint32_t m = hit; m; m = simd::clear_first(m)) {
+          const int i = simd::first_bit(m);
+          if (!(bound[k] <= tnear[i])) {
+            CAPTURE(i);
+            CAPTURE(bound[k]);
+            CAPTURE(tnear[i]);
+            CHECK(bound[k] <= tnear[i]);
+          }
+        }
       }
     }
   }

@@ -124,7 +124,49 @@ std::vector<Ray> aimed_rays(const Mesh& mesh, Vec3 inside) {
   return rays;
 }
 
+/// Camera rays from `eye` towards `target` in 4x4 pixel tiles (16 consecutive rays = one tile), as renderers and
+/// the bench issue them: the packets the coherent traversal takes. A wide field of view lets tiles straddle the
+/// direction's dominant-axis boundaries when the view is diagonal (their rays then differ in axis permutation).
+std::vector<Ray> tiled_camera(Vec3 eye, Vec3 target, int size, float half_fov, float tmax = inf) {
+  const Vec3 view = (target - eye) * (1.0f / length(target - eye));
+  Vec3 right = cross(view, Vec3{0, 1, 0});
+  right = right * (1.0f / length(right));
+  const Vec3 up = cross(right, view);
+  std::vector<Ray> rays;
+  for (int ty = 0; ty < size; ty += 4)
+    for (int tx = 0; tx < size; tx += 4)
+      for (int y = ty; y < ty + 4; ++y)
+        for (int x = tx; x < tx + 4; ++x) {
+          const float sx = (2.0f * (x + 0.5f) / size - 1.0f) * half_fov;
+          const float sy = (1.0f - 2.0f * (y + 0.5f) / size) * half_fov;
+          rays.push_back({eye, view + right * sx + up * sy, 0.0f, tmax});
+        }
+  return rays;
+}
+
 }  // namespace
+
+TEST_CASE_TEMPLATE("ray kernels: coherent camera tiles (frustum-ordered packet traversal)", T, Width<4>, Width<8>) {
+  // Closed perturbed spheres near and far from the origin, looked at along an axis and diagonally (tiles whose
+  // rays differ in dominant axis or octant take the general packet path), with a tmax cutting through the mesh.
+  for (const Vec3 center : {Vec3{0, 0, 0}, Vec3{1e5f, -2e4f, 3e4f}}) {
+    CAPTURE(center.x);
+    const Mesh mesh = test::sphere(40, 64, 1.0f, center, 0.1f, 5);
+    const Scene scene = build_bvh<T::W>(mesh);
+    for (const Vec3 eye : {Vec3{0.1f, 0.2f, 4.0f}, Vec3{3.0f, 2.9f, 0.3f}, Vec3{-2.0f, 2.0f, -2.0f}}) {
+      check_all_kernels<T::W>(scene, tiled_camera(center + eye, center, 32, 0.45f));
+      check_all_kernels<T::W>(scene, tiled_camera(center + eye, center, 32, 0.45f, length(eye)));
+    }
+    // The eye inside the closed mesh: every ray hits.
+    check_all_kernels<T::W>(scene, tiled_camera(center + Vec3{0.1f, 0.0f, 0.2f}, center + Vec3{1, 1, 1}, 32, 1.2f),
+                            {.all_hit = true});
+  }
+  // A random soup: many overlapping leaves per tile.
+  const Mesh soup = test::random_soup(4, 3000);
+  const Aabb box = test::bounds(soup);
+  const Vec3 c = (box.lo + box.hi) * 0.5f, e = box.extent();
+  check_all_kernels<T::W>(build_bvh<T::W>(soup), tiled_camera(c + e * 1.5f, c, 48, 0.4f));
+}
 
 TEST_CASE_TEMPLATE("ray kernels: random and camera rays on random soups", T, Width<4>, Width<8>) {
   for (std::uint64_t seed : {1u, 2u, 3u}) {

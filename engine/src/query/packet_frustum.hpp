@@ -79,9 +79,12 @@ void make_packet_frustum(const Packet& pk, std::uint32_t rays, PacketFrustum<W>&
 #endif
 
 /// The children of `node` that some ray of the frustum may enter within [tmin, tfar_max] (tfar_max: the largest
-/// current upper bound of the rays). Empty children may be included (their references say so).
+/// current upper bound of the rays). Empty children may be included (their references say so). `entry` receives,
+/// per child, a lower bound of every ray's own widened entry distance (intersect_child's tnear): the coherent
+/// traversal orders and culls children by it. It may be NaN (then the child is kept and ordered arbitrarily).
 template <int W>
-inline std::uint32_t frustum_children(const WideNode<W>& node, const PacketFrustum<W>& f, float tfar_max) {
+inline std::uint32_t frustum_children(const WideNode<W>& node, const PacketFrustum<W>& f, float tfar_max,
+                                      simd::vfloat<W>& entry) {
   using namespace simd;
   using vf = vfloat<W>;
   const float* base = node.lo_x;
@@ -100,7 +103,15 @@ inline std::uint32_t frustum_children(const WideNode<W>& node, const PacketFrust
   }
   lo = fmadd<W>(-abs<W>(lo), widen, lo);
   hi = fmadd<W>(abs<W>(hi), widen, hi);
+  entry = lo;
   return ~movemask<W>(lo > hi) & ((1u << W) - 1u);  // NaN compares false: kept
+}
+
+/// frustum_children without the entry bounds.
+template <int W>
+inline std::uint32_t frustum_children(const WideNode<W>& node, const PacketFrustum<W>& f, float tfar_max) {
+  simd::vfloat<W> entry;
+  return frustum_children<W>(node, f, tfar_max, entry);
 }
 
 }  // namespace mq::detail::packet_detail

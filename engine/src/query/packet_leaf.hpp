@@ -10,6 +10,7 @@
 // rule (smaller t, then smaller prim id), and u, v are the same single divisions. This requires the rays to share
 // one axis permutation (kx, ky, kz), which coherent packets do; the others take the per-ray path.
 #include <cstdint>
+#include <utility>
 
 #include "bvh/triangle_block.hpp"
 #include "math/watertight.hpp"
@@ -31,39 +32,50 @@ struct PacketTriangleRays {
   std::uint32_t rays = 0;  ///< the rays set up here: all share (kx, ky, kz)
 };
 
-/// Fills `out` from the per-ray setups tri[i] of the rays in `candidates` (not empty): those sharing the axis
-/// permutation of the first one.
-template <int P>
-void make_packet_triangle_rays(const WatertightRay* tri, std::uint32_t candidates, PacketTriangleRays<P>& out) {
+/// Fills `out` with the watertight setups (make_valid_watertight_ray, lane by lane and bitwise) of the rays in
+/// `candidates` (not empty) that share the axis permutation of the first one, SIMD over the rays. `pk` is the
+/// packet (PacketRays<P>: SoA vectors org, dir, tmin of L lanes, C of them); every candidate must be valid.
+template <int P, class Packet>
+void make_packet_triangle_rays(const Packet& pk, std::uint32_t candidates, PacketTriangleRays<P>& out) {
+  using namespace simd;
   constexpr int L = PacketTriangleRays<P>::L;
-  const WatertightRay& ref = tri[simd::first_bit(candidates)];
-  out.kx = ref.kx, out.ky = ref.ky, out.kz = ref.kz;
-  alignas(64) float v[7][P] = {};
-  out.rays = 0;
-  for (std::uint32_t m = candidates; m; m = simd::clear_first(m)) {
-    const int i = simd::first_bit(m);
-    const WatertightRay& w = tri[i];
-    if (w.kx != ref.kx || w.ky != ref.ky || w.kz != ref.kz) continue;
-    out.rays |= 1u << i;
-    v[0][i] = w.origin[w.kx], v[1][i] = w.origin[w.ky], v[2][i] = w.origin[w.kz];
-    v[3][i] = w.sx, v[4][i] = w.sy, v[5][i] = w.sz, v[6][i] = w.tmin;
-  }
+  using vf = vfloat<L>;
+  // The axis choice of make_valid_watertight_ray per lane: kz = argmax |d| (ties as there), and whether d[kz] < 0
+  // (which swaps kx and ky); the permutation is a function of (kz, swap).
+  std::uint32_t kz_bits[3] = {0, 0, 0}, neg_bits[3] = {0, 0, 0};
   for (int c = 0; c < PacketTriangleRays<P>::C; ++c) {
-    out.ox[c] = simd::load<L>(v[0] + c * L), out.oy[c] = simd::load<L>(v[1] + c * L);
-    out.oz[c] = simd::load<L>(v[2] + c * L);
-    out.sx[c] = simd::load<L>(v[3] + c * L), out.sy[c] = simd::load<L>(v[4] + c * L);
-    out.sz[c] = simd::load<L>(v[5] + c * L);
-    out.tmin[c] = simd::load<L>(v[6] + c * L);
+    const vf ax = abs<L>(pk.dir[0][c]), ay = abs<L>(pk.dir[1][c]), az = abs<L>(pk.dir[2][c]);
+    const std::uint32_t xy = movemask<L>(ax > ay), xz = movemask<L>(ax > az), yz = movemask<L>(ay > az);
+    const std::uint32_t z0 = xy & xz, z1 = ~xy & yz, z2 = ~(z0 | z1);
+    const std::uint32_t lanes = L == 32 ? ~0u : (1u << L) - 1u;
+    kz_bits[0] |= (z0 & lanes) << (c * L), kz_bits[1] |= (z1 & lanes) << (c * L), kz_bits[2] |= (z2 & lanes) << (c * L);
+    for (int k = 0; k < 3; ++k) neg_bits[k] |= movemask<L>(pk.dir[k][c] < vf(0.0f)) << (c * L);
+  }
+  const int ref = first_bit(candidates);
+  const int kz = (kz_bits[0] >> ref) & 1u ? 0 : (kz_bits[1] >> ref) & 1u ? 1 : 2;
+  const bool swap = (neg_bits[kz] >> ref) & 1u;
+  out.kz = kz;
+  out.kx = (kz + 1) % 3;
+  out.ky = (out.kx + 1) % 3;
+  if (swap) std::swap(out.kx, out.ky);
+  out.rays = candidates & kz_bits[kz] & (swap ? neg_bits[kz] : ~neg_bits[kz]);
+  for (int c = 0; c < PacketTriangleRays<P>::C; ++c) {
+    out.ox[c] = pk.org[out.kx][c], out.oy[c] = pk.org[out.ky][c], out.oz[c] = pk.org[out.kz][c];
+    out.sx[c] = pk.dir[out.kx][c] / pk.dir[out.kz][c];
+    out.sy[c] = pk.dir[out.ky][c] / pk.dir[out.kz][c];
+    out.sz[c] = vf(1.0f) / pk.dir[out.kz][c];
+    out.tmin[c] = pk.tmin[c];
   }
 }
 
 /// Intersects the rays in `rays` (a subset of tr.rays) with the triangles of blocks [first, first + count),
-/// merging into hits[i] by the tie rule; `tfar[i]` is ray i's current upper t bound (its tmax, or its closest hit
+/// merging into hits[i] by the tie rule; tri_of(i) gives ray i's scalar setup (WatertightRay, for the rare
+/// uncertain lanes); `tfar[i]` is ray i's current upper t bound (its tmax, or its closest hit
 /// so far) and shrinks with new closest hits. AnyHit: a ray stops at its first hit (hits[i].prim set). Returns the
 /// rays whose hit changed.
-template <int W, int P, bool AnyHit>
+template <int W, int P, bool AnyHit, class TriOf>
 std::uint32_t intersect_leaf_packet(const TriangleBlock<W>* blocks, std::uint32_t first, std::uint32_t count,
-                                    const PacketTriangleRays<P>& tr, const WatertightRay* tri, std::uint32_t rays,
+                                    const PacketTriangleRays<P>& tr, TriOf&& tri_of, std::uint32_t rays,
                                     float* tfar, Hit* hits) {
   using namespace simd;
   constexpr int L = PacketTriangleRays<P>::L;
@@ -116,7 +128,7 @@ std::uint32_t intersect_leaf_packet(const TriangleBlock<W>* blocks, std::uint32_
           const Vec3 bb{block.v1_x[j], block.v1_y[j], block.v1_z[j]};
           const Vec3 cc{block.v2_x[j], block.v2_y[j], block.v2_z[j]};
           TriangleHitT h;
-          if (intersect_watertight(tri[i], a, bb, cc, tfar[i], h)) {
+          if (intersect_watertight(tri_of(i), a, bb, cc, tfar[i], h)) {
             hit |= 1u << l;
             ts[l] = h.t, us[l] = h.u, vs[l] = h.v, ds[l] = 1.0f;
           }

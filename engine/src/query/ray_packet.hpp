@@ -12,6 +12,9 @@
 // - When few rays remain active in a subtree (at most `packet_switch_threshold<P>`: Embree switches at about 7
 //   of 8 and 14 of 16), each of them finishes that subtree with the single-ray kernel. Leaves are intersected per
 //   active ray with the single-ray block test, so every hit is bitwise the single-ray one.
+// - Packets whose rays share an octant and an axis permutation (camera tiles) take the coherent traversal
+//   (packet_coherent.hpp): frustum-ordered, scalar stack entries, packet-wide leaves. The rest of this file is the
+//   general packet traversal for the others.
 // - Frustum culling (packet_frustum.hpp): when the packet's rays share an octant, one W-wide conservative test per
 //   node skips the children no ray can enter before the per-ray tests run.
 // - Leaves reached by many rays sharing an axis permutation are tested triangle by triangle against all of them
@@ -24,8 +27,10 @@
 #include <span>
 
 #include "bvh/bvh_scene.hpp"
+#include "query/packet_coherent.hpp"
 #include "query/packet_frustum.hpp"
 #include "query/packet_leaf.hpp"
+#include "query/packet_rays.hpp"
 #include "query/ray_node_test.hpp"
 #include "query/ray_single.hpp"
 #include "query/watertight_simd.hpp"
@@ -38,30 +43,12 @@ namespace mq::detail {
 template <int P>
 inline constexpr int packet_switch_threshold = P == 16 ? 6 : 3;
 
-/// A leaf reached by at least this many rays sharing an axis permutation is tested triangle by triangle against
-/// all of them at once (packet_leaf.hpp), the others ray by ray. One triangle costs about what one ray's block of
-/// W triangles costs, per vector of rays.
-template <int P>
-inline constexpr int packet_leaf_min_rays = 6 * packet_detail::PacketTriangleRays<P>::C;
-
 /// True when a batch looks coherent enough for packets: sampled groups of 16 consecutive rays mostly share an
 /// origin and point within a few degrees of each other (camera rays in row-major order do). Cheap: at most 64
 /// groups are inspected.
 bool batch_looks_coherent(std::span<const Ray> rays);
 
 namespace packet_detail {
-
-/// The rays of one packet, SoA: L rays per vector, C vectors. Lanes not in the packet hold whatever their inputs
-/// gave (possibly NaN); they are excluded by the masks everywhere.
-template <int P>
-struct PacketRays {
-  static constexpr int L = std::min(P, simd::max_lanes);
-  static constexpr int C = P / L;
-  using vf = simd::vfloat<L>;
-  vf rdir[3][C], c_lo[3][C], c_hi[3][C];
-  vf tmin[C];
-  vf tfar[C];  ///< the ray's tmax, shrunk to its closest hit so far; -1 once an any-hit ray is done
-};
 
 /// A packet stack entry: per-ray entry distances (valid where `mask` is set). 64-byte aligned rows.
 template <int P>
@@ -74,83 +61,6 @@ struct alignas(64) PacketEntry {
 /// Packet stack capacity: 64 levels of (W - 1) pushes. Deeper trees make the packet fall back to single rays.
 template <int W>
 inline constexpr int packet_stack_capacity = 64 * (W - 1) + W;
-
-/// Fills `pk` for rays[0, n <= P), SIMD over the rays. Returns in `valid` the rays that can hit at all (exactly
-/// NodeRay::valid) and in `packet` those of them the fast box form can represent (!NodeRay::robust).
-template <int P>
-void setup(std::span<const Ray> rays, PacketRays<P>& pk, std::uint32_t& valid, std::uint32_t& packet) {
-  using namespace simd;
-  constexpr int L = PacketRays<P>::L;
-  using vf = vfloat<L>;
-  alignas(64) float in[8][P];  // ox oy oz dx dy dz tmin tmax
-  const int n = static_cast<int>(rays.size());
-  static_assert(sizeof(Ray) == 8 * sizeof(float) && offsetof(Ray, tmax) == 7 * sizeof(float));
-  if (n == P) {  // full packet: 8 x 8 transposes of the 32-byte records
-    for (int i = 0; i < P; i += 8) transpose_8x8(&rays[i].origin.x, &in[0][0] + i, P);
-  } else {
-    for (int i = 0; i < P; ++i) {
-      const Ray& r = rays[i < n ? i : 0];
-      in[0][i] = r.origin.x, in[1][i] = r.origin.y, in[2][i] = r.origin.z;
-      in[3][i] = r.direction.x, in[4][i] = r.direction.y, in[5][i] = r.direction.z;
-      in[6][i] = r.tmin, in[7][i] = r.tmax;
-    }
-  }
-  valid = packet = 0;
-  const vf big(inf), zero(0.0f), eps(node_widen), limit(1e37f);
-  for (int c = 0; c < PacketRays<P>::C; ++c) {
-    vmask<L> ok = load<L>(in[6] + c * L) <= load<L>(in[7] + c * L);  // tmin <= tmax, neither NaN
-    vmask<L> nonzero = vf(0.0f) != vf(0.0f), some_rdir = nonzero, fast = ok;
-    for (int k = 0; k < 3; ++k) {
-      const vf o = load<L>(in[k] + c * L), d = load<L>(in[3 + k] + c * L);
-      ok = ok & (abs<L>(o) < big) & (abs<L>(d) < big);
-      nonzero = nonzero | (d != zero);
-      const vf rdir = vf(1.0f) / d;
-      const vf cc = o * rdir;
-      const vf pad = abs<L>(cc) * eps;
-      const vmask<L> neg = as_fmask<L>(as_int<L>(d) < vint<L>(0));
-      // lo is the near plane of a non-negative direction: pad it towards smaller t, hi towards larger t.
-      pk.rdir[k][c] = rdir;
-      pk.c_lo[k][c] = select<L>(neg, cc - pad, cc + pad);
-      pk.c_hi[k][c] = select<L>(neg, cc + pad, cc - pad);
-      const vmask<L> finite_rdir = abs<L>(rdir) < big;
-      some_rdir = some_rdir | finite_rdir;
-      fast = fast & finite_rdir & (abs<L>(cc) + (pad + pad) < limit);
-    }
-    const std::uint32_t in_range = c * L >= n ? 0u : (n - c * L >= 32 ? ~0u : (1u << (n - c * L)) - 1u);
-    const std::uint32_t v = movemask<L>(ok & nonzero & some_rdir) & in_range;
-    valid |= v << (c * L);
-    packet |= (v & movemask<L>(fast)) << (c * L);
-    pk.tmin[c] = load<L>(in[6] + c * L);
-    pk.tfar[c] = load<L>(in[7] + c * L);
-  }
-}
-
-/// Box test of child `k` of `node` for all rays of the packet; returns the bit set of rays hitting it (before
-/// masking by the active set) and their widened entry distances in `tnear`.
-template <int W, int P>
-inline std::uint32_t intersect_child(const WideNode<W>& node, int k, const PacketRays<P>& pk, float* tnear) {
-  using namespace simd;
-  constexpr int L = PacketRays<P>::L;
-  using vf = vfloat<L>;
-  const vf lo[3] = {vf(node.lo_x[k]), vf(node.lo_y[k]), vf(node.lo_z[k])};
-  const vf hi[3] = {vf(node.hi_x[k]), vf(node.hi_y[k]), vf(node.hi_z[k])};
-  const vf eps(node_widen);
-  std::uint32_t mask = 0;
-  for (int c = 0; c < PacketRays<P>::C; ++c) {
-    vf t0 = pk.tmin[c], t1 = pk.tfar[c];
-    for (int a = 0; a < 3; ++a) {
-      const vf ta = fmsub<L>(lo[a], pk.rdir[a][c], pk.c_lo[a][c]);
-      const vf tb = fmsub<L>(hi[a], pk.rdir[a][c], pk.c_hi[a][c]);
-      t0 = max<L>(t0, min<L>(ta, tb));
-      t1 = min<L>(t1, max<L>(ta, tb));
-    }
-    t0 = fmadd<L>(-abs<L>(t0), eps, t0);
-    t1 = fmadd<L>(abs<L>(t1), eps, t1);
-    store<L>(tnear + c * L, t0);
-    mask |= movemask<L>(t0 <= t1) << (c * L);
-  }
-  return mask;
-}
 
 /// The smallest entry distance among the rays in `mask` (not empty).
 template <int P>
@@ -206,9 +116,17 @@ bool trace_packet(const BvhArrays<W>& bvh, std::span<const Ray> rays, Hit* hits)
   }
   if (packet == 0) return true;
 
+  // The packet's frustum (packet_frustum.hpp).
+  PacketFrustum<W> frustum;
+  make_packet_frustum<W>(pk, packet, frustum);
   // Per-ray watertight setups, made when the ray first reaches a leaf.
   WatertightRay tri[P];
   std::uint32_t tri_ready = 0;
+  // The packet-wide leaf test's setup, made when a leaf is first reached by enough rays.
+  PacketTriangleRays<P> together_rays;
+  bool together_ready = false;
+  // One octant: the coherent traversal (packet_coherent.hpp).
+  if (frustum.usable) return trace_coherent<W, P, AnyHit>(bvh, rays, pk, packet, frustum, hits);
   auto tri_of = [&](int i) -> const WatertightRay& {
     if (!((tri_ready >> i) & 1u)) {
       tri[i] = make_watertight_ray(rays[i]);
@@ -216,9 +134,6 @@ bool trace_packet(const BvhArrays<W>& bvh, std::span<const Ray> rays, Hit* hits)
     }
     return tri[i];
   };
-  // The packet-wide leaf test's setup, made when a leaf is first reached by enough rays.
-  PacketTriangleRays<P> together_rays;
-  bool together_ready = false;
   // A ray's hit changed: shrink its interval (closest hit) or retire it (any hit).
   std::uint32_t done = 0;
   bool tfar_changed = false;  // some ray's upper bound shrank since tfar_max was computed
@@ -232,11 +147,9 @@ bool trace_packet(const BvhArrays<W>& bvh, std::span<const Ray> rays, Hit* hits)
     }
   };
 
-  // The packet's frustum (packet_frustum.hpp) and the largest current upper t bound of its rays.
+  // The largest current upper t bound of the packet's rays (bounds the frustum test).
   constexpr int L = PacketRays<P>::L;
-  PacketFrustum<W> frustum;
   float tfar_max = -inf;
-  make_packet_frustum<W>(pk, packet, frustum);
   auto refresh_tfar_max = [&] {
     alignas(64) float t1[P];
     for (int c = 0; c < PacketRays<P>::C; ++c) store<L>(t1 + c * L, pk.tfar[c]);
@@ -310,8 +223,7 @@ bool trace_packet(const BvhArrays<W>& bvh, std::span<const Ray> rays, Hit* hits)
       std::uint32_t per_ray = active;
       if (popcount(active) >= packet_leaf_min_rays<P>) {
         if (!together_ready) {
-          for (std::uint32_t m = packet; m; m = clear_first(m)) tri_of(first_bit(m));
-          make_packet_triangle_rays<P>(tri, packet, together_rays);
+          make_packet_triangle_rays<P>(pk, packet, together_rays);
           together_ready = true;
         }
         const std::uint32_t together = active & together_rays.rays;
@@ -319,7 +231,7 @@ bool trace_packet(const BvhArrays<W>& bvh, std::span<const Ray> rays, Hit* hits)
           alignas(64) float tf[P];
           for (int c = 0; c < PacketRays<P>::C; ++c) store<L>(tf + c * L, pk.tfar[c]);
           const std::uint32_t changed =
-              intersect_leaf_packet<W, P, AnyHit>(blocks, first, count, together_rays, tri, together, tf, hits);
+              intersect_leaf_packet<W, P, AnyHit>(blocks, first, count, together_rays, tri_of, together, tf, hits);
           if constexpr (AnyHit) {
             for (std::uint32_t m = changed; m; m = clear_first(m)) tf[first_bit(m)] = -1.0f;
             done |= changed;

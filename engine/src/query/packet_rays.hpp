@@ -1,0 +1,118 @@
+#pragma once
+// A ray packet in structure-of-arrays form and its per-child box test, shared by the general packet traversal
+// (ray_packet.hpp) and the coherent one (packet_coherent.hpp).
+#include <algorithm>
+#include <cstddef>
+#include <cstdint>
+#include <span>
+
+#include "bvh/wide_node.hpp"
+#include "meshquery/types.hpp"
+#include "query/packet_leaf.hpp"
+#include "query/ray_node_test.hpp"
+#include "simd/vfloat.hpp"
+
+namespace mq::detail {
+
+/// A leaf reached by at least this many rays sharing an axis permutation is tested triangle by triangle against
+/// all of them at once (packet_leaf.hpp), the others ray by ray. One triangle costs about what one ray's block of
+/// W triangles costs, per vector of rays.
+template <int P>
+inline constexpr int packet_leaf_min_rays = 6 * packet_detail::PacketTriangleRays<P>::C;
+
+namespace packet_detail {
+
+/// The rays of one packet, SoA: L rays per vector, C vectors. Lanes not in the packet hold whatever their inputs
+/// gave (possibly NaN); they are excluded by the masks everywhere.
+template <int P>
+struct PacketRays {
+  static constexpr int L = std::min(P, simd::max_lanes);
+  static constexpr int C = P / L;
+  using vf = simd::vfloat<L>;
+  vf org[3][C], dir[3][C];  ///< the inputs, for the packet-wide watertight setup (packet_leaf.hpp)
+  vf rdir[3][C], c_lo[3][C], c_hi[3][C];
+  vf tmin[C];
+  vf tfar[C];  ///< the ray's tmax, shrunk to its closest hit so far; -1 once an any-hit ray is done
+};
+
+/// Fills `pk` for rays[0, n <= P), SIMD over the rays. Returns in `valid` the rays that can hit at all (exactly
+/// NodeRay::valid) and in `packet` those of them the fast box form can represent (!NodeRay::robust).
+template <int P>
+void setup(std::span<const Ray> rays, PacketRays<P>& pk, std::uint32_t& valid, std::uint32_t& packet) {
+  using namespace simd;
+  constexpr int L = PacketRays<P>::L;
+  using vf = vfloat<L>;
+  alignas(64) float in[8][P];  // ox oy oz dx dy dz tmin tmax
+  const int n = static_cast<int>(rays.size());
+  static_assert(sizeof(Ray) == 8 * sizeof(float) && offsetof(Ray, tmax) == 7 * sizeof(float));
+  if (n == P) {  // full packet: 8 x 8 transposes of the 32-byte records
+    for (int i = 0; i < P; i += 8) transpose_8x8(&rays[i].origin.x, &in[0][0] + i, P);
+  } else {
+    for (int i = 0; i < P; ++i) {
+      const Ray& r = rays[i < n ? i : 0];
+      in[0][i] = r.origin.x, in[1][i] = r.origin.y, in[2][i] = r.origin.z;
+      in[3][i] = r.direction.x, in[4][i] = r.direction.y, in[5][i] = r.direction.z;
+      in[6][i] = r.tmin, in[7][i] = r.tmax;
+    }
+  }
+  valid = packet = 0;
+  const vf big(inf), zero(0.0f), eps(node_widen), limit(1e37f);
+  for (int c = 0; c < PacketRays<P>::C; ++c) {
+    vmask<L> ok = load<L>(in[6] + c * L) <= load<L>(in[7] + c * L);  // tmin <= tmax, neither NaN
+    vmask<L> nonzero = vf(0.0f) != vf(0.0f), some_rdir = nonzero, fast = ok;
+    for (int k = 0; k < 3; ++k) {
+      const vf o = load<L>(in[k] + c * L), d = load<L>(in[3 + k] + c * L);
+      pk.org[k][c] = o;
+      pk.dir[k][c] = d;
+      ok = ok & (abs<L>(o) < big) & (abs<L>(d) < big);
+      nonzero = nonzero | (d != zero);
+      const vf rdir = vf(1.0f) / d;
+      const vf cc = o * rdir;
+      const vf pad = abs<L>(cc) * eps;
+      const vmask<L> neg = as_fmask<L>(as_int<L>(d) < vint<L>(0));
+      // lo is the near plane of a non-negative direction: pad it towards smaller t, hi towards larger t.
+      pk.rdir[k][c] = rdir;
+      pk.c_lo[k][c] = select<L>(neg, cc - pad, cc + pad);
+      pk.c_hi[k][c] = select<L>(neg, cc + pad, cc - pad);
+      const vmask<L> finite_rdir = abs<L>(rdir) < big;
+      some_rdir = some_rdir | finite_rdir;
+      fast = fast & finite_rdir & (abs<L>(cc) + (pad + pad) < limit);
+    }
+    const std::uint32_t in_range = c * L >= n ? 0u : (n - c * L >= 32 ? ~0u : (1u << (n - c * L)) - 1u);
+    const std::uint32_t v = movemask<L>(ok & nonzero & some_rdir) & in_range;
+    valid |= v << (c * L);
+    packet |= (v & movemask<L>(fast)) << (c * L);
+    pk.tmin[c] = load<L>(in[6] + c * L);
+    pk.tfar[c] = load<L>(in[7] + c * L);
+  }
+}
+
+/// Box test of child `k` of `node` for all rays of the packet; returns the bit set of rays hitting it (before
+/// masking by the active set) and their widened entry distances in `tnear`.
+template <int W, int P>
+inline std::uint32_t intersect_child(const WideNode<W>& node, int k, const PacketRays<P>& pk, float* tnear) {
+  using namespace simd;
+  constexpr int L = PacketRays<P>::L;
+  using vf = vfloat<L>;
+  const vf lo[3] = {vf(node.lo_x[k]), vf(node.lo_y[k]), vf(node.lo_z[k])};
+  const vf hi[3] = {vf(node.hi_x[k]), vf(node.hi_y[k]), vf(node.hi_z[k])};
+  const vf eps(node_widen);
+  std::uint32_t mask = 0;
+  for (int c = 0; c < PacketRays<P>::C; ++c) {
+    vf t0 = pk.tmin[c], t1 = pk.tfar[c];
+    for (int a = 0; a < 3; ++a) {
+      const vf ta = fmsub<L>(lo[a], pk.rdir[a][c], pk.c_lo[a][c]);
+      const vf tb = fmsub<L>(hi[a], pk.rdir[a][c], pk.c_hi[a][c]);
+      t0 = max<L>(t0, min<L>(ta, tb));
+      t1 = min<L>(t1, max<L>(ta, tb));
+    }
+    t0 = fmadd<L>(-abs<L>(t0), eps, t0);
+    t1 = fmadd<L>(abs<L>(t1), eps, t1);
+    store<L>(tnear + c * L, t0);
+    mask |= movemask<L>(t0 <= t1) << (c * L);
+  }
+  return mask;
+}
+
+}  // namespace packet_detail
+}  // namespace mq::detail
