@@ -178,7 +178,9 @@ TEST_CASE_TEMPLATE("closest_point: a deep tree equals naive", T, Width<4>, Width
     for (Vec3 c : {Vec3{x, 0, 0}, Vec3{x + s, 0, 0}, Vec3{x, s, float(k % 3)}}) corners.push_back(c);
   }
   const Mesh m = Mesh::from_soup(corners);
-  const Scene s = build_bvh(m, T::value), naive = build_naive(m);
+  // Leaves of at most 8 triangles keep the tree deep whatever the default leaf size.
+  const Scene s = Scene::build(m, BuildOptions{.structure = Structure::bvh, .width = T::value, .max_leaf_size = 8});
+  const Scene naive = build_naive(m);
   CHECK(s.stats().depth >= 10);
   for (Vec3 p : test::random_points(11, 300, test::bounds(m), 1.2f)) check_same(s.closest_point(p), naive.closest_point(p));
   for (float x : {0.5f, 3.0f, 1e3f, 1e5f, 1e7f}) check_same(s.closest_point({x, 1.0f, 2.0f}), naive.closest_point({x, 1.0f, 2.0f}));

@@ -9,7 +9,7 @@ namespace {
 
 struct BuildArgs {
   std::string mesh, output, structure = "bvh";
-  int width = 8, leaf_size = 8, bins = 16, threads = 0;
+  int width = 8, leaf_size = mq::BuildOptions{}.max_leaf_size, bins = 16, threads = 0;
 };
 
 void run_build(const BuildArgs& a) {
