@@ -11,6 +11,7 @@
 
 #include "bvh/bvh_scene.hpp"
 #include "math/watertight.hpp"
+#include "query/ray_node_test.hpp"
 #include "support/scenes.hpp"
 
 using namespace mq;
@@ -293,4 +294,30 @@ TEST_CASE_TEMPLATE("ray kernels: tiny scenes and coincident triangles", T, Width
     check_all_kernels<T::W>(scene, test::random_rays(9, 300, box));
     check_all_kernels<T::W>(scene, test::camera_rays(box, 16, 16));
   }
+}
+
+TEST_CASE("ray kernels: the box test's validity equals the watertight setup's, on special-valued rays") {
+  // make_node_ray decides validity with SIMD compares; it must agree with make_watertight_ray(r).valid (which
+  // intersect_reference and the naive scene use) on every combination of special components.
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  std::vector<float> values = {0.0f, -0.0f, 1.0f, -2.5f, 1e-30f, 1e-38f, 3e-39f, 2.9e-39f, 1e-41f, -1e-45f,
+                                1e30f, 3e38f, inf, -inf, nan};
+  // Around 1 / FLT_MAX, where "1/d overflows" and "|d| * FLT_MAX < 1" part ways by a few ulps.
+  float m = 1.0f / std::numeric_limits<float>::max();
+  for (int k = 0; k < 4; ++k) m = std::nextafter(m, 0.0f);
+  for (int k = 0; k < 9; ++k, m = std::nextafter(m, 1.0f)) values.insert(values.end(), {m, -m});
+  test::Rng rng(21);
+  int checked = 0;
+  for (int trial = 0; trial < 40000; ++trial) {
+    auto pick = [&] { return values[rng.next_u64() % values.size()]; };
+    Ray r{{pick(), pick(), pick()}, {pick(), pick(), pick()}, 0.0f, inf};
+    if (trial % 5 == 1) r.tmin = pick();
+    if (trial % 7 == 2) r.tmax = pick();
+    const bool expected = detail::make_watertight_ray(r).valid;
+    CAPTURE(trial);
+    CHECK(detail::make_node_ray<8>(r).valid == expected);
+    CHECK(detail::make_node_ray<4>(r).valid == expected);
+    ++checked;
+  }
+  CHECK(checked == 40000);
 }

@@ -17,10 +17,9 @@ bool closest1(const BvhArrays<W>& bvh, const Ray& ray, Hit& hit) {
   hit = Hit{};
   const NodeRay n = make_node_ray<W>(ray);  // validity checked once, before any traversal
   if (!n.valid || bvh.nodes.empty()) return true;
-  const NodeRayV<W> nv(n);
   LazyWatertightRay<W> w(ray);
-  return n.robust ? trace1<W, false, true>(bvh, nv, w, ChildRef::make_inner(0), hit)
-                  : trace1<W, false, false>(bvh, nv, w, ChildRef::make_inner(0), hit);
+  if (n.robust) return trace1<W, false, true>(bvh, NodeRayV<W>(n, std::true_type{}), w, ChildRef::make_inner(0), hit);
+  return trace1<W, false, false>(bvh, NodeRayV<W>(n, std::false_type{}), w, ChildRef::make_inner(0), hit);
 }
 
 /// Any hit of one ray; false when the tree is too deep for its stack.
@@ -29,11 +28,11 @@ bool any1(const BvhArrays<W>& bvh, const Ray& ray, bool& occluded) {
   occluded = false;
   const NodeRay n = make_node_ray<W>(ray);
   if (!n.valid || bvh.nodes.empty()) return true;
-  const NodeRayV<W> nv(n);
   LazyWatertightRay<W> w(ray);
   Hit hit;
-  const bool complete = n.robust ? trace1<W, true, true>(bvh, nv, w, ChildRef::make_inner(0), hit)
-                                 : trace1<W, true, false>(bvh, nv, w, ChildRef::make_inner(0), hit);
+  const bool complete =
+      n.robust ? trace1<W, true, true>(bvh, NodeRayV<W>(n, std::true_type{}), w, ChildRef::make_inner(0), hit)
+               : trace1<W, true, false>(bvh, NodeRayV<W>(n, std::false_type{}), w, ChildRef::make_inner(0), hit);
   occluded = hit.is_hit();
   return complete;
 }

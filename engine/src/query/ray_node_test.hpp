@@ -20,6 +20,7 @@
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
+#include <type_traits>
 
 #include "math/watertight.hpp"
 
@@ -80,7 +81,12 @@ inline NodeRay make_node_ray(const Ray& r) {
     n.far_off[k] = offsets[neg][3 + k];
   }
   n.robust = (finite_rdir & c_ok) != 7u;
-  n.valid = ray_is_valid(r) && finite_rdir != 0;
+  // ray_is_valid(r) && finite_rdir != 0, without branches: finite origin and direction (NaN compares false),
+  // tmin <= tmax, and some finite 1/d_k. The last one also stands for ray_is_valid's max_k |d_k| * FLT_MAX >= 1:
+  // for float d both hold exactly when |d| > 2^-128 (tested on the ulps around 1 / FLT_MAX).
+  const std::uint32_t finite =
+      simd::movemask<4>(simd::abs<4>(o) < v4(inf)) & simd::movemask<4>(simd::abs<4>(d) < v4(inf)) & 7u;
+  n.valid = (finite == 7u) & (r.tmin <= r.tmax) & (finite_rdir != 0);
   n.tmin = r.tmin;
   n.tmax = r.tmax;
   return n;
@@ -103,6 +109,22 @@ struct NodeRayV {
       org[k] = n.robust ? vf(n.org[k]) : vf(0.0f);
       c_near[k] = n.robust ? vf(0.0f) : vf(n.c_near[k]);
       c_far[k] = n.robust ? vf(0.0f) : vf(n.c_far[k]);
+      rdir[k] = vf(n.rdir[k]);
+      near_off[k] = n.near_off[k];
+      far_off[k] = n.far_off[k];
+    }
+  }
+  /// For one known form (n.robust == Robust): broadcasts only what that form's box test reads, leaving the other
+  /// form's fields unset (intersect_node<W, Robust> never reads them).
+  template <bool Robust>
+  NodeRayV(const NodeRay& n, std::bool_constant<Robust>) : tmin(n.tmin), tmax(n.tmax), s(&n) {
+    for (int k = 0; k < 3; ++k) {
+      if constexpr (Robust) {
+        org[k] = vf(n.org[k]);
+      } else {
+        c_near[k] = vf(n.c_near[k]);
+        c_far[k] = vf(n.c_far[k]);
+      }
       rdir[k] = vf(n.rdir[k]);
       near_off[k] = n.near_off[k];
       far_off[k] = n.far_off[k];
