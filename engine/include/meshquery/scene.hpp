@@ -73,7 +73,8 @@ class Scene {
   /// expansion with a rigorous error bound, near ones exactly; the bound is refined until w is provably on one
   /// side of 1/2, else the full sum decides. So the answer equals the full sum's whenever that sum is farther
   /// than 1e-9 from 1/2 (on a closed mesh: everywhere off the surface); typically O(log triangles) per call.
-  /// The first call on a BVH scene computes per-node moments (about 280 bytes per node slot, O(triangles)).
+  /// The first call on a BVH scene computes per-node moments (280 bytes per node slot: about 110 bytes per
+  /// triangle for BVH8 on armadillo; O(triangles) time, 25 ms for armadillo's 52K triangles), kept with the scene.
   /// Open or non-manifold meshes get the winding-number answer (well defined, but "inside" is then a soft
   /// notion); points on the surface (or within rounding of it): either answer. Not finite p or empty mesh: false.
   bool contains(Vec3 p) const;
