@@ -345,3 +345,20 @@ TEST_CASE("io: save_scene reports unwritable paths and leaves nothing behind") {
                        mq::Error);
   CHECK_FALSE(fs::exists(scratch("no_such_dir")));
 }
+
+TEST_CASE("io: a checksum computed in pieces equals the one-shot checksum") {
+  mq::test::Rng rng(21);
+  for (std::size_t size : {std::size_t{0}, std::size_t{1}, std::size_t{100}, std::size_t{240}, std::size_t{241},
+                           std::size_t{5000}, std::size_t{300000}}) {
+    Bytes data(size);
+    for (std::byte& x : data) x = std::byte(rng.below(256));
+    const std::uint64_t whole = tf::checksum(data.data(), data.size());
+    for (int trial = 0; trial < 4; ++trial) {
+      tf::IncrementalChecksum pieces(data.data(), data.size());
+      while (pieces.hashed() < size && rng.below(8) != 0) pieces.advance_to(pieces.hashed() + rng.below(70000));
+      pieces.advance_to(0);  // going back is a no-op
+      CHECK(pieces.digest() == whole);
+      CHECK(pieces.hashed() == size);
+    }
+  }
+}

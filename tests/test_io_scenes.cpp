@@ -4,9 +4,15 @@
 
 #include <unistd.h>
 
+#include <cmath>
 #include <cstring>
 #include <filesystem>
+#include <fstream>
+#include <string>
+#include <vector>
 
+#include "bvh/triangle_block.hpp"
+#include "bvh/wide_node.hpp"
 #include "io/tree_format.hpp"
 #include "meshquery/meshquery.hpp"
 #include "support/scenes.hpp"
@@ -142,4 +148,93 @@ TEST_CASE("io: a KD-tree file whose leaf misses a triangle overlapping its cell 
     error = e.what();
   }
   CHECK_MESSAGE(error.find("does not list triangle " + std::to_string(dropped)) != std::string::npos, error);
+}
+
+TEST_CASE("io: damage anywhere in a large BVH file is found on every load path (streamed checks)") {
+  // Large enough that one-thread loads read, hash and check the blocks in many pieces: damage in the first, a
+  // middle and the last piece, with every checksum re-fixed (only the structural checks can notice), and bit flips
+  // (only the checksums can), through the file in both modes and from memory, on 1 and 2 threads.
+  namespace tf = mq::detail::tree_file;
+  using Block = mq::detail::TriangleBlock<8>;
+  using Node = mq::detail::WideNode<8>;
+  const mq::Scene built = mq::Scene::build(mq::test::random_soup(12, 30000), mq::BuildOptions{.width = 8});
+  const std::vector<std::byte> full = mq::serialize_scene(built);
+  tf::FileHeader h;
+  std::memcpy(&h, full.data(), sizeof(h));
+  REQUIRE(h.sections[3].kind == static_cast<std::uint32_t>(tf::SectionKind::bvh_blocks));
+  const std::size_t block_count = h.sections[3].count, node_count = h.sections[2].count;
+  REQUIRE(block_count > 2000);
+  const auto reseal = [](std::vector<std::byte>& b) {
+    tf::FileHeader hh;
+    std::memcpy(&hh, b.data(), sizeof(hh));
+    for (std::uint32_t i = 0; i < hh.section_count; ++i)
+      hh.sections[i].checksum = tf::checksum(b.data() + hh.sections[i].offset, hh.sections[i].count * hh.sections[i].element_bytes);
+    hh.header_checksum = 0;
+    hh.header_checksum = tf::checksum(&hh, sizeof(hh));
+    std::memcpy(b.data(), &hh, sizeof(hh));
+  };
+  const auto errors = [&](const std::vector<std::byte>& b) {
+    std::vector<std::string> seen;
+    const fs::path path = scratch("damaged_large.tree");
+    std::ofstream(path, std::ios::binary).write(reinterpret_cast<const char*>(b.data()), static_cast<std::streamsize>(b.size()));
+    for (int threads : {1, 2}) {
+      for (mq::LoadMode mode : {mq::LoadMode::mmap, mq::LoadMode::memory}) {
+        try {
+          (void)mq::load_scene(path.string(), mode, threads);
+          seen.push_back("");
+        } catch (const mq::Error& e) {
+          const std::string what = e.what();
+          seen.push_back(what.substr(what.find(": ") + 2));  // without the name, which differs
+        }
+      }
+      try {
+        (void)mq::load_scene_from_memory(b, path.string(), threads);
+        seen.push_back("");
+      } catch (const mq::Error& e) {
+        const std::string what = e.what();
+        seen.push_back(what.substr(what.find(": ") + 2));
+      }
+    }
+    return seen;
+  };
+  const auto expect = [&](const std::vector<std::byte>& b, const std::string& part, const std::string& what) {
+    const std::vector<std::string> seen = errors(b);
+    for (const std::string& e : seen) {
+      CHECK_MESSAGE(e == seen[0], what << ": '" << e << "' vs '" << seen[0] << "'");
+      CHECK_MESSAGE(e.find(part) != std::string::npos, what << ": expected '" << part << "', got '" << e << "'");
+    }
+  };
+  for (const std::size_t target : {std::size_t{3}, block_count / 2, block_count - 1}) {
+    std::vector<std::byte> b = full;
+    auto* blocks = reinterpret_cast<Block*>(b.data() + h.sections[3].offset);
+    blocks[target].v1_y[0] = std::nextafter(blocks[target].v1_y[0], 1e30f);
+    reseal(b);
+    expect(b, "block " + std::to_string(target) + " lane 0: corners of prim", "moved corner in block " + std::to_string(target));
+    b = full;
+    blocks = reinterpret_cast<Block*>(b.data() + h.sections[3].offset);
+    blocks[target].prim[0] = 0xFFFFFFF0u;
+    reseal(b);
+    expect(b, "block " + std::to_string(target) + " lane 0: prim id", "bad prim id in block " + std::to_string(target));
+    b = full;
+    b[h.sections[3].offset + target * sizeof(Block) + 7] ^= std::byte{0x10};
+    expect(b, "checksum mismatch", "flipped bit in block " + std::to_string(target));
+  }
+  {  // the last node: a lane box shrunk below its triangles
+    std::vector<std::byte> b = full;
+    auto* nodes = reinterpret_cast<Node*>(b.data() + h.sections[2].offset);
+    Node& last = nodes[node_count - 1];
+    last.hi_x[0] = last.lo_x[0] - 1.0f;
+    reseal(b);
+    expect(b, "node " + std::to_string(node_count - 1) + " lane 0", "shrunk box in the last node");
+  }
+  {  // the last vertex moved, so its triangles' stored corners no longer match
+    std::vector<std::byte> b = full;
+    auto* positions = reinterpret_cast<mq::Vec3*>(b.data() + h.sections[0].offset);
+    positions[h.sections[0].count - 1].z += 0.25f;
+    reseal(b);
+    expect(b, "differ from the mesh", "moved last vertex");
+  }
+  std::vector<std::byte> tail = full;  // the very last byte of the file
+  tail.back() ^= std::byte{1};
+  expect(tail, "checksum mismatch", "flipped last byte");
 }

@@ -4,12 +4,14 @@
 #include <atomic>
 #include <cstdint>
 #include <cstring>
+#include <limits>
 #include <memory>
 #include <vector>
 
 #include "build/executor.hpp"
 #include "io/file_bytes.hpp"
 #include "meshquery/types.hpp"
+#include "simd/vfloat.hpp"
 
 // validate_bvh in two passes plus a count, with bit sets and one box per block as scratch (uninitialised, on huge
 // pages: fresh small scratch pages can cost more than the checks they serve). Pass 1 streams the blocks in array
@@ -86,16 +88,32 @@ class BlockCheck {
   /// Writes each good block's bounds to boxes[b] (blocks.size() entries).
   BlockCheck(const Mesh& mesh, std::span<const TriangleBlock<W>> blocks, BlockBox* boxes, const Walk& walk,
              bool concurrent)
-      : mesh_(mesh), blocks_(blocks), boxes_(boxes), walk_(walk), prim_seen_(mesh.triangle_count(), concurrent) {}
+      : mesh_(mesh), blocks_(blocks), boxes_(boxes), walk_(walk), prim_seen_(mesh.triangle_count(), concurrent),
+        gathers_fit_(gathers_fit()) {}
 
   /// Checks every block in order; returns the number of stored (non-padding) lanes. Throws on the first bad lane.
-  std::size_t run() { return run_range(0, blocks_.size(), true); }
+  /// `before_blocks` as for validate_bvh.
+  std::size_t run(const std::function<void(std::size_t)>& before_blocks = {}) {
+    return run_range(0, blocks_.size(), true, before_blocks);
+  }
 
   /// Checks blocks [begin, end) (concurrently with other ranges when constructed `concurrent`); returns the
   /// stored lanes, or SIZE_MAX when some lane is bad (no message: run() on a fresh BlockCheck names it).
-  std::size_t run_range(std::size_t begin, std::size_t end, bool report) {
+  std::size_t run_range(std::size_t begin, std::size_t end, bool report,
+                        const std::function<void(std::size_t)>& before_blocks = {}) {
     std::size_t stored = 0;
+    // The caller's hook sees chunks of blocks (plus the prefetch lead) just before they are first read.
+    constexpr std::size_t hook_chunk = 256;
+    if (before_blocks) before_blocks(std::min(end, begin + hook_chunk + index_lead));
+    // Software pipeline: the index triples of block b + index_lead and the corners of block b + corner_lead are
+    // prefetched while block b is checked, so the cache misses of many blocks overlap (one block alone is a
+    // chain of two dependent misses per lane, which kept the pass latency-bound).
+    for (std::size_t b = begin; b < std::min(end, begin + index_lead); ++b) prefetch_indices(blocks_[b]);
+    for (std::size_t b = begin; b < std::min(end, begin + corner_lead); ++b) prefetch_corners(blocks_[b]);
     for (std::size_t b = begin; b < end; ++b) {
+      if (before_blocks && (b - begin) % hook_chunk == 0) before_blocks(std::min(end, b + 2 * hook_chunk + index_lead));
+      if (b + index_lead < end) prefetch_indices(blocks_[b + index_lead]);
+      if (b + corner_lead < end) prefetch_corners(blocks_[b + corner_lead]);
       bool marking = false;
       if (!check_block_fast(blocks_[b], marking, stored, boxes_[b])) {
         if (!report) return SIZE_MAX;
@@ -108,18 +126,41 @@ class BlockCheck {
   const BitSet& prims_seen() const { return prim_seen_; }
 
  private:
-  // Straight-line loops over the W lanes (independent loads, no branch per lane): true when every lane is padding
-  // or an in-range, not yet seen prim whose stored corners are bitwise the mesh's and usable; then marks the prims.
-  // `marking` tells the slow path that only the marking (a prim repeated inside the block) failed.
-  bool check_block_fast(const TriangleBlock<W>& blk, bool& marking, std::size_t& stored_lanes, BlockBox& box) {
-    const std::size_t tris = mesh_.triangle_count();
+  // How many blocks ahead the index triples and the corners are prefetched (the corners' addresses come from
+  // the triples, which must have arrived by then).
+  static constexpr std::size_t index_lead = 16, corner_lead = 8;
+
+  // Prefetch hints only: out-of-range prims are skipped here and rejected by the check itself.
+  void prefetch_indices(const TriangleBlock<W>& blk) const {
     const std::uint32_t* indices = mesh_.indices().data();
-    const auto* positions = reinterpret_cast<const std::uint32_t*>(mesh_.positions().data());
-    const std::uint32_t max_bits = bits_of(max_coordinate);
-    // Bitwise difference and "not usable" (NaN, inf or beyond max_coordinate: |bits| > max_bits) of one coordinate.
-    const auto differs = [max_bits](std::uint32_t mesh_bits, float stored) {
-      return (mesh_bits ^ bits_of(stored)) | static_cast<std::uint32_t>((mesh_bits & 0x7FFFFFFFu) > max_bits);
-    };
+    const std::size_t tris = mesh_.triangle_count();
+    for (int k = 0; k < W; ++k) {
+      const std::uint32_t p = blk.prim[k];
+      if (p >= tris) continue;
+      __builtin_prefetch(indices + 3 * std::size_t{p});
+      __builtin_prefetch(indices + 3 * std::size_t{p} + 2);  // a triple may straddle two cache lines
+    }
+  }
+  void prefetch_corners(const TriangleBlock<W>& blk) const {
+    const std::uint32_t* indices = mesh_.indices().data();
+    const Vec3* positions = mesh_.positions().data();
+    const std::size_t tris = mesh_.triangle_count();
+    for (int k = 0; k < W; ++k) {
+      const std::uint32_t p = blk.prim[k];
+      if (p >= tris) continue;
+      for (int c = 0; c < 3; ++c) {  // indices were validated against the vertex count when the mesh was made
+        const float* v = &positions[indices[3 * std::size_t{p} + c]].x;
+        __builtin_prefetch(v);
+        __builtin_prefetch(v + 2);
+      }
+    }
+  }
+
+  // The same check in plain loops over the lanes, for meshes too large for 32-bit gather offsets: true when every lane is padding or an in-range, not yet seen prim whose stored corners are bitwise the mesh's
+  // and usable; then marks the prims. `marking` tells the slow path that only the marking (a prim repeated inside
+  // the block) failed.
+  bool check_block_scalar(const TriangleBlock<W>& blk, bool& marking, std::size_t& stored_lanes, BlockBox& box) {
+    const std::size_t tris = mesh_.triangle_count();
     if (tris == 0) {  // no mesh to read: only padding lanes are valid
       for (int k = 0; k < W; ++k)
         if (blk.prim[k] != invalid_prim) return false;
@@ -127,33 +168,98 @@ class BlockCheck {
       marking = true;
       return true;
     }
-    // Round 1: every lane's index triple (independent loads; padding lanes read triangle 0's, unused); round 2:
-    // the corners. Two rounds of independent loads let the cache misses of all lanes overlap.
-    std::uint32_t corner[3][W];
+    // Lane masks (all ones for a stored lane, 0 for padding) and the triangle each lane reads (padding lanes
+    // read triangle 0, ignored).
+    std::uint32_t used[W], tri[W], out_of_range = 0;
     for (int k = 0; k < W; ++k) {
       const std::uint32_t p = blk.prim[k];
-      if (p != invalid_prim && p >= tris) return false;
-      const std::size_t at = 3 * std::size_t{p < tris ? p : 0};
-      corner[0][k] = indices[at], corner[1][k] = indices[at + 1], corner[2][k] = indices[at + 2];
+      used[k] = p != invalid_prim ? ~0u : 0u;
+      out_of_range |= used[k] & static_cast<std::uint32_t>(p >= tris);
+      tri[k] = p < tris ? p : 0;
     }
+    if (out_of_range != 0) return false;
+    // Round 1: every lane's index triple; round 2: the corners, in the block's SoA order (v0 x y z, v1 ..., v2 ...).
+    // Each round is independent loads, so the cache misses of all lanes overlap.
+    const std::uint32_t* indices = mesh_.indices().data();
+    const Vec3* positions = mesh_.positions().data();
+    std::uint32_t vertex[3][W];
+    for (int k = 0; k < W; ++k)
+      for (int c = 0; c < 3; ++c) vertex[c][k] = indices[3 * std::size_t{tri[k]} + c];
+    std::uint32_t mesh_bits[9][W];
+    for (int k = 0; k < W; ++k)
+      for (int c = 0; c < 3; ++c) {
+        const Vec3& v = positions[vertex[c][k]];
+        mesh_bits[3 * c][k] = bits_of(v.x), mesh_bits[3 * c + 1][k] = bits_of(v.y), mesh_bits[3 * c + 2][k] = bits_of(v.z);
+      }
+    // A lane is bad when a stored coordinate differs bitwise from the mesh's or the mesh's is not usable (NaN, inf
+    // or beyond max_coordinate: |bits| > max_bits), or its prim was stored by an earlier block.
+    const std::uint32_t max_bits = bits_of(max_coordinate);
     std::uint32_t bad = 0;
-    for (int k = 0; k < W; ++k) {
-      const std::uint32_t p = blk.prim[k];
-      if (p == invalid_prim) continue;
-      const std::uint32_t* v0 = positions + 3 * std::size_t{corner[0][k]};
-      const std::uint32_t* v1 = positions + 3 * std::size_t{corner[1][k]};
-      const std::uint32_t* v2 = positions + 3 * std::size_t{corner[2][k]};
-      bad |= differs(v0[0], blk.v0_x[k]) | differs(v0[1], blk.v0_y[k]) | differs(v0[2], blk.v0_z[k]) |
-             differs(v1[0], blk.v1_x[k]) | differs(v1[1], blk.v1_y[k]) | differs(v1[2], blk.v1_z[k]) |
-             differs(v2[0], blk.v2_x[k]) | differs(v2[1], blk.v2_y[k]) | differs(v2[2], blk.v2_z[k]) |
-             static_cast<std::uint32_t>(prim_seen_.test(p));
-    }
+    const auto compare = [&](const float* stored, const std::uint32_t* mesh) {
+      for (int k = 0; k < W; ++k)
+        bad |= ((mesh[k] ^ bits_of(stored[k])) | static_cast<std::uint32_t>((mesh[k] & 0x7FFFFFFFu) > max_bits)) & used[k];
+    };
+    compare(blk.v0_x, mesh_bits[0]), compare(blk.v0_y, mesh_bits[1]), compare(blk.v0_z, mesh_bits[2]);
+    compare(blk.v1_x, mesh_bits[3]), compare(blk.v1_y, mesh_bits[4]), compare(blk.v1_z, mesh_bits[5]);
+    compare(blk.v2_x, mesh_bits[6]), compare(blk.v2_y, mesh_bits[7]), compare(blk.v2_z, mesh_bits[8]);
+    for (int k = 0; k < W; ++k) bad |= static_cast<std::uint32_t>(prim_seen_.test(tri[k])) & used[k];
     if (bad != 0) return false;
     marking = true;
     for (int k = 0; k < W; ++k) {
-      const std::uint32_t p = blk.prim[k];
-      if (p == invalid_prim) continue;
-      if (prim_seen_.test_and_set(p)) return false;  // a repeat inside the block (or, concurrently, elsewhere)
+      if (used[k] == 0) continue;
+      if (prim_seen_.test_and_set(tri[k])) return false;  // a repeat inside the block (or, concurrently, elsewhere)
+      ++stored_lanes;
+    }
+    box = bounds_of(blk);
+    return true;
+  }
+
+  // Whether gather offsets (3 * triangle + corner, 3 * vertex + axis) fit in 31 bits.
+  bool gathers_fit() const {
+    return mesh_.indices().size() < (std::size_t{1} << 31) && 3 * mesh_.positions().size() < (std::size_t{1} << 31);
+  }
+
+  // One block as SIMD lanes: true when every lane is padding or an in-range, not yet seen prim whose stored corners
+  // are bitwise the mesh's and usable; then marks the prims and records the block's bounds. The index triples and
+  // then the corners are gathered (two rounds of independent loads, so the cache misses of all lanes overlap).
+  // `marking` tells the slow path that only the marking (a prim repeated inside the block) failed.
+  bool check_block_fast(const TriangleBlock<W>& blk, bool& marking, std::size_t& stored_lanes, BlockBox& box) {
+    using VI = simd::vint<W>;
+    const std::size_t tris = mesh_.triangle_count();
+    if (tris == 0 || !gathers_fit_) return check_block_scalar(blk, marking, stored_lanes, box);
+    const VI prim = simd::load_int<W>(blk.prim);
+    const auto used = prim != VI(-1);  // invalid_prim
+    // prim < tris as unsigned 32-bit numbers: both biased by 2^31, compared signed.
+    const VI bias(std::numeric_limits<std::int32_t>::min());
+    const auto in_range = (prim ^ bias) < VI(static_cast<std::int32_t>(static_cast<std::uint32_t>(tris) ^ 0x80000000u));
+    if (xsimd::any(used && !in_range)) return false;
+    const VI corner_at = xsimd::select(in_range, prim, VI(0)) * VI(3);  // padding lanes read triangle 0, ignored
+    const std::uint32_t* indices = mesh_.indices().data();
+    const auto* positions = reinterpret_cast<const std::uint32_t*>(mesh_.positions().data());
+    VI vertex_at[3];
+    for (int c = 0; c < 3; ++c) vertex_at[c] = simd::gather_int<W>(indices + c, corner_at) * VI(3);
+    // A lane is bad when a stored coordinate differs bitwise from the mesh's or the mesh's is not usable (NaN, inf
+    // or beyond max_coordinate: |bits| > max_bits).
+    const VI abs_mask(0x7FFFFFFF), max_bits(static_cast<std::int32_t>(bits_of(max_coordinate)));
+    const float* stored[9] = {blk.v0_x, blk.v0_y, blk.v0_z, blk.v1_x, blk.v1_y, blk.v1_z, blk.v2_x, blk.v2_y, blk.v2_z};
+    VI differs(0);
+    auto unusable = (VI(0) != VI(0));
+    for (int c = 0; c < 3; ++c)
+      for (int a = 0; a < 3; ++a) {
+        const VI mesh_bits = simd::gather_int<W>(positions + a, vertex_at[c]);
+        differs |= mesh_bits ^ simd::as_int<W>(simd::load<W>(stored[3 * c + a]));
+        unusable = unusable || (mesh_bits & abs_mask) > max_bits;
+      }
+    if (xsimd::any(used && ((differs != VI(0)) || unusable))) return false;
+    alignas(64) std::uint32_t p[W];
+    simd::store_int<W>(p, prim);
+    std::uint32_t seen = 0;
+    for (int k = 0; k < W; ++k) seen |= static_cast<std::uint32_t>(p[k] != invalid_prim && prim_seen_.test(p[k]));
+    if (seen != 0) return false;  // stored by an earlier block
+    marking = true;
+    for (int k = 0; k < W; ++k) {
+      if (p[k] == invalid_prim) continue;
+      if (prim_seen_.test_and_set(p[k])) return false;  // a repeat inside the block (or, concurrently, elsewhere)
       ++stored_lanes;
     }
     box = bounds_of(blk);
@@ -213,6 +319,7 @@ class BlockCheck {
   BlockBox* boxes_;
   const Walk& walk_;
   BitSet prim_seen_;
+  bool gathers_fit_;
 };
 
 // Pass 2, one depth-first walk of the tree (lanes in order, so leaves come in block order for the builder's
@@ -342,7 +449,7 @@ void check_complete(const Mesh& mesh, std::size_t stored, const BitSet& seen, co
 
 template <int W>
 void validate_bvh(const Mesh& mesh, std::span<const WideNode<W>> nodes, std::span<const TriangleBlock<W>> blocks,
-                  const std::string& name, bool parallel) {
+                  const std::string& name, bool parallel, const std::function<void(std::size_t)>& before_blocks) {
   const Walk walk{name};
   if (nodes.empty()) {
     if (!blocks.empty()) walk.fail("no nodes but " + std::to_string(blocks.size()) + " blocks");
@@ -362,7 +469,7 @@ void validate_bvh(const Mesh& mesh, std::span<const WideNode<W>> nodes, std::spa
   const std::span<const BlockBox> box_span(boxes, blocks.size());
   if (!parallel) {
     BlockCheck<W> block_check(mesh, blocks, boxes, walk, false);
-    const std::size_t stored = block_check.run();
+    const std::size_t stored = block_check.run(before_blocks);
     TreeWalk<W>(nodes, box_span, walk).run();
     check_complete(mesh, stored, block_check.prims_seen(), walk);
     return;
@@ -390,8 +497,8 @@ void validate_bvh(const Mesh& mesh, std::span<const WideNode<W>> nodes, std::spa
 }
 
 template void validate_bvh<4>(const Mesh&, std::span<const WideNode<4>>, std::span<const TriangleBlock<4>>,
-                              const std::string&, bool);
+                              const std::string&, bool, const std::function<void(std::size_t)>&);
 template void validate_bvh<8>(const Mesh&, std::span<const WideNode<8>>, std::span<const TriangleBlock<8>>,
-                              const std::string&, bool);
+                              const std::string&, bool, const std::function<void(std::size_t)>&);
 
 }  // namespace mq::detail

@@ -1,5 +1,7 @@
 #pragma once
 // Structural validation of BVH arrays read from a tree file, before any query can touch them.
+#include <cstddef>
+#include <functional>
 #include <span>
 #include <string>
 
@@ -24,9 +26,12 @@ inline constexpr int max_loaded_tree_depth = 100;
 ///    stored (the builder's rule), so no triangle is lost;
 ///  - every lane box contains the exact bounds of the finite triangles below it.
 /// An empty node array must come with an empty block array. `parallel` spreads the work over the current arena's
-/// threads (build/executor.hpp); the outcome and the message are the same either way.
+/// threads (build/executor.hpp); the outcome and the message are the same either way. Without `parallel`,
+/// `before_blocks(end)` (when set) is called with increasing `end` before the checks first read blocks below
+/// `end`, so a caller can hash those bytes just before they are checked, while they are in cache.
 template <int W>
 void validate_bvh(const Mesh& mesh, std::span<const WideNode<W>> nodes, std::span<const TriangleBlock<W>> blocks,
-                  const std::string& name, bool parallel = false);
+                  const std::string& name, bool parallel = false,
+                  const std::function<void(std::size_t)>& before_blocks = {});
 
 }  // namespace mq::detail

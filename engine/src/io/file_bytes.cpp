@@ -8,7 +8,9 @@
 #include <cerrno>
 #include <cstdint>
 #include <cstring>
+#include <algorithm>
 #include <new>
+#include <string>
 
 #include "meshquery/types.hpp"
 
@@ -80,26 +82,36 @@ FileBytes map_file(const std::string& path) {
 }
 
 FileBytes read_file(const std::string& path) {
-  Descriptor d;
-  const std::size_t size = open_regular(path, d);
+  auto d = std::make_shared<Descriptor>();
+  const std::size_t size = open_regular(path, *d);
   auto buffer = std::make_shared<AlignedBuffer>(size);
-  std::size_t done = 0;
-  while (done < size) {
-    const ssize_t n = ::read(d.fd, buffer->data + done, size - done);
-    if (n < 0 && errno == EINTR) continue;
-    if (n < 0) throw Error(path + ": read failed: " + errno_text());
-    if (n == 0) break;  // the file shrank while reading: validation sees the short size
-    done += static_cast<std::size_t>(n);
-  }
-  const std::span<const std::byte> bytes(buffer->data, done);
-  return {std::move(buffer), bytes};
+  const std::span<const std::byte> bytes(buffer->data, size);
+  // The bytes before `done` are read; fetch reads on from there (pread, no shared file offset).
+  auto done = std::make_shared<std::size_t>(0);
+  auto fetch = [d, buffer, done, size, path](std::size_t end) {
+    end = std::min(end, size);
+    while (*done < end) {
+      const ssize_t n = ::pread(d->fd, buffer->data + *done, end - *done, static_cast<off_t>(*done));
+      if (n < 0 && errno == EINTR) continue;
+      if (n < 0) throw Error(path + ": read failed: " + errno_text());
+      if (n == 0) throw Error(path + ": truncated while reading (the file shrank to " + std::to_string(*done) + " bytes)");
+      *done += static_cast<std::size_t>(n);
+    }
+  };
+  return {std::move(buffer), bytes, std::move(fetch)};
 }
 
 FileBytes copy_to_aligned(std::span<const std::byte> bytes) {
   auto buffer = std::make_shared<AlignedBuffer>(bytes.size());
-  if (!bytes.empty()) std::memcpy(buffer->data, bytes.data(), bytes.size());
   const std::span<const std::byte> view(buffer->data, bytes.size());
-  return {std::move(buffer), view};
+  auto done = std::make_shared<std::size_t>(0);
+  auto fetch = [buffer, done, bytes](std::size_t end) {
+    end = std::min(end, bytes.size());
+    if (*done >= end) return;
+    std::memcpy(buffer->data + *done, bytes.data() + *done, end - *done);
+    *done = end;
+  };
+  return {std::move(buffer), view, std::move(fetch)};
 }
 
 }  // namespace mq::detail

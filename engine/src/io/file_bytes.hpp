@@ -1,6 +1,7 @@
 #pragma once
 // The bytes of a tree file plus whatever keeps them alive: a read-only mapping or an owned aligned buffer.
 #include <cstddef>
+#include <functional>
 #include <memory>
 #include <span>
 #include <string>
@@ -24,17 +25,26 @@ struct AlignedBuffer {
 
 struct FileBytes {
   std::shared_ptr<const void> owner;  ///< the mapping or buffer; shared with the Scene built on it
-  std::span<const std::byte> bytes;   ///< 64-byte aligned start (page aligned for a mapping)
+  std::span<const std::byte> bytes;   ///< 64-byte aligned start (page aligned for a mapping); the whole file
+  /// Set when the buffer is filled on demand (read_file, copy_to_aligned): fetch(end) makes bytes [0, end) hold
+  /// the file's bytes (they read as 0 before; throws mq::Error if the file shrank meanwhile). Filling piece by piece
+  /// lets the reader check each piece while it is still in cache. Unset for a mapping: all bytes are there.
+  std::function<void(std::size_t)> fetch;
+  /// Makes bytes [0, end) valid (see fetch).
+  void ensure(std::size_t end) const {
+    if (fetch) fetch(end);
+  }
 };
 
 /// Maps `path` read-only (POSIX mmap). Throws mq::Error naming the file when it is missing or unreadable.
 /// An empty file gives an empty span (nothing to map).
 FileBytes map_file(const std::string& path);
 
-/// Reads `path` into a 64-byte aligned buffer. Throws mq::Error naming the file.
+/// A 64-byte aligned buffer for the file's current size, filled on demand by fetch (which reads the file).
+/// Throws mq::Error naming the file.
 FileBytes read_file(const std::string& path);
 
-/// Copies `bytes` into a 64-byte aligned buffer.
+/// A 64-byte aligned buffer for `bytes`, filled on demand by fetch (which copies); `bytes` must outlive fetch.
 FileBytes copy_to_aligned(std::span<const std::byte> bytes);
 
 }  // namespace mq::detail

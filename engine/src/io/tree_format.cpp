@@ -2,6 +2,8 @@
 
 #include "meshquery/mesh.hpp"
 
+#include <algorithm>
+#include <new>
 #include <vector>
 
 // xxHash used header-only. GCC 12 reports false -Warray-bounds / -Wuninitialized positives inside its inlined
@@ -30,6 +32,26 @@ const char* section_name(std::uint32_t kind) {
 }
 
 std::uint64_t checksum(const void* data, std::size_t size) { return XXH3_64bits(data, size); }
+
+IncrementalChecksum::IncrementalChecksum(const void* data, std::size_t size)
+    : data_(static_cast<const unsigned char*>(data)), size_(size), state_(XXH3_createState()) {
+  if (state_ == nullptr) throw std::bad_alloc();
+  XXH3_64bits_reset(static_cast<XXH3_state_t*>(state_));
+}
+
+IncrementalChecksum::~IncrementalChecksum() { XXH3_freeState(static_cast<XXH3_state_t*>(state_)); }
+
+void IncrementalChecksum::advance_to(std::size_t end) {
+  end = std::min(end, size_);
+  if (end <= done_) return;
+  XXH3_64bits_update(static_cast<XXH3_state_t*>(state_), data_ + done_, end - done_);
+  done_ = end;
+}
+
+std::uint64_t IncrementalChecksum::digest() {
+  advance_to(size_);
+  return XXH3_64bits_digest(static_cast<XXH3_state_t*>(state_));
+}
 
 std::uint64_t hash_triangles(const Mesh& mesh) {
   XXH3_state_t state;

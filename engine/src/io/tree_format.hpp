@@ -72,6 +72,27 @@ const char* section_name(std::uint32_t kind);
 /// XXH3_64bits of `size` bytes.
 std::uint64_t checksum(const void* data, std::size_t size);
 
+/// checksum(data, size) computed in pieces, front to back: advance_to(end) hashes the bytes up to `end`, so a reader
+/// can hash a section just before checking the same bytes, while they are still in cache. digest() feeds whatever
+/// is left and returns the same value as checksum(data, size). The bytes must stay valid and unchanged meanwhile.
+class IncrementalChecksum {
+ public:
+  IncrementalChecksum(const void* data, std::size_t size);
+  ~IncrementalChecksum();
+  IncrementalChecksum(const IncrementalChecksum&) = delete;
+  IncrementalChecksum& operator=(const IncrementalChecksum&) = delete;
+  /// Hashes bytes [hashed(), min(end, size)); no-op when end <= hashed().
+  void advance_to(std::size_t end);
+  std::size_t hashed() const { return done_; }
+  std::uint64_t digest();
+
+ private:
+  const unsigned char* data_;
+  std::size_t size_;
+  std::size_t done_ = 0;
+  void* state_;  // XXH3_state_t, opaque here (xxHash is included by tree_format.cpp only)
+};
+
 /// Rounds up to the section alignment.
 constexpr std::uint64_t align_up(std::uint64_t n) { return (n + alignment - 1) / alignment * alignment; }
 

@@ -7,6 +7,7 @@
 #include <cstring>
 #include <exception>
 #include <fstream>
+#include <functional>
 #include <optional>
 #include <utility>
 #include <vector>
@@ -176,6 +177,13 @@ void check_padding(std::span<const std::byte> bytes, const FileHeader& h, const 
   check_gap(pos, bytes.size());
 }
 
+void fail_checksum(const FileHeader& h, std::uint32_t i, const Reader& r) {
+  const SectionEntry& e = h.sections[i];
+  r.fail(std::string("section ") + tf::section_name(e.kind) + " (table entry " + n2s(i) +
+         "): checksum mismatch (bytes " + n2s(e.offset) + ".." + n2s(e.offset + e.count * e.element_bytes) +
+         " damaged)");
+}
+
 // Every section's XXH3 checksum, the sections hashed in parallel; the first mismatch in table order is reported.
 void check_checksums(std::span<const std::byte> bytes, const FileHeader& h, const Reader& r) {
   if (!verify_checksums) return;
@@ -186,22 +194,55 @@ void check_checksums(std::span<const std::byte> bytes, const FileHeader& h, cons
       sums[i] = tf::checksum(bytes.data() + e.offset, e.count * e.element_bytes);
     }
   });
-  for (std::uint32_t i = 0; i < h.section_count; ++i) {
-    const SectionEntry& e = h.sections[i];
-    if (sums[i] != e.checksum)
-      r.fail(std::string("section ") + tf::section_name(e.kind) + " (table entry " + n2s(i) +
-             "): checksum mismatch (bytes " + n2s(e.offset) + ".." + n2s(e.offset + e.count * e.element_bytes) +
-             " damaged)");
-  }
+  for (std::uint32_t i = 0; i < h.section_count; ++i)
+    if (sums[i] != h.sections[i].checksum) fail_checksum(h, i, r);
 }
+
+// The sections' checksums on one thread, hashed piecewise just ahead of the structural checks that read the same
+// bytes (so each byte comes from memory once), then finished and compared by check().
+class StreamedChecksums {
+ public:
+  StreamedChecksums(const detail::FileBytes& file, const FileHeader& h) : file_(file), h_(h) {
+    for (std::uint32_t i = 0; i < h.section_count; ++i) {
+      const SectionEntry& e = h.sections[i];
+      sums_[i].emplace(file.bytes.data() + e.offset, e.count * e.element_bytes);
+    }
+  }
+  /// Makes the section of `kind` valid up to element `end` (all of it by default; file.ensure) and hashes it.
+  void advance(SectionKind kind, std::uint64_t end = UINT64_MAX) {
+    for (std::uint32_t i = 0; i < h_.section_count; ++i) {
+      const SectionEntry& e = h_.sections[i];
+      if (e.kind != static_cast<std::uint32_t>(kind)) continue;
+      const std::uint64_t bytes = std::min(end, e.count) * e.element_bytes;
+      file_.ensure(e.offset + bytes);
+      if (verify_checksums) sums_[i]->advance_to(bytes);
+    }
+  }
+  /// Finishes every section; throws for the first mismatch in table order.
+  void check(const Reader& r) {
+    if (!verify_checksums) return;
+    for (std::uint32_t i = 0; i < h_.section_count; ++i)
+      if (sums_[i]->digest() != h_.sections[i].checksum) fail_checksum(h_, i, r);
+  }
+
+ private:
+  const detail::FileBytes& file_;
+  const FileHeader& h_;
+  std::optional<tf::IncrementalChecksum> sums_[tf::max_sections];
+};
 
 template <int W>
 Scene make_bvh(std::span<const std::byte> bytes, const FileHeader& h, Mesh mesh, std::shared_ptr<const void> owner,
-               const Reader& r, bool parallel) {
+               const Reader& r, bool parallel, StreamedChecksums* sums) {
   if (h.block_width != W) r.fail("block width " + n2s(h.block_width) + " != node width " + n2s(W));
   const auto nodes = require_section<detail::WideNode<W>>(bytes, h, SectionKind::bvh_nodes, r);
   const auto blocks = require_section<detail::TriangleBlock<W>>(bytes, h, SectionKind::bvh_blocks, r);
-  detail::validate_bvh<W>(mesh, nodes, blocks, r.name, parallel);
+  std::function<void(std::size_t)> before_blocks;
+  if (sums != nullptr) {
+    sums->advance(SectionKind::bvh_nodes);
+    before_blocks = [sums](std::size_t end) { sums->advance(SectionKind::bvh_blocks, end); };
+  }
+  detail::validate_bvh<W>(mesh, nodes, blocks, r.name, parallel, before_blocks);
   detail::BvhArrays<W> arrays{nodes, blocks, std::move(owner), options_of(h), h.build_seconds};
   return Scene(std::make_shared<const detail::BvhScene<W>>(std::move(mesh), std::move(arrays)));
 }
@@ -240,11 +281,14 @@ Scene make_kdtree(std::span<const std::byte> bytes, const FileHeader& h, Mesh me
   return Scene(std::move(scene));
 }
 
-// The mesh and the structure on top of it, every index, range and id checked (the checksums separately).
-Scene make_scene(const detail::FileBytes& file, const FileHeader& h, const Reader& r, bool parallel) {
+// The mesh and the structure on top of it, every index, range and id checked (the checksums separately, or, with
+// `sums`, hashed piecewise just ahead of these checks).
+Scene make_scene(const detail::FileBytes& file, const FileHeader& h, const Reader& r, bool parallel,
+                 StreamedChecksums* sums = nullptr) {
   const std::span<const std::byte> bytes = file.bytes;
   const auto positions = require_section<Vec3>(bytes, h, SectionKind::positions, r);
   const auto indices = require_section<std::uint32_t>(bytes, h, SectionKind::indices, r);
+  if (sums != nullptr) sums->advance(SectionKind::positions), sums->advance(SectionKind::indices);
   if (positions.size() != h.vertex_count || indices.size() / 3 != h.triangle_count || indices.size() % 3 != 0)
     r.fail("mesh sections disagree with the header's vertex/triangle counts");
   Mesh mesh;
@@ -257,6 +301,7 @@ Scene make_scene(const detail::FileBytes& file, const FileHeader& h, const Reade
   // recomputed here: the positions and indices checksums already guarantee the mesh bytes.
 
   const Structure s = static_cast<Structure>(h.structure);
+  if (s != Structure::bvh) file.ensure(bytes.size());  // read all (the BVH path fetches as it goes)
   if (s == Structure::kdtree) return make_kdtree(bytes, h, std::move(mesh), file.owner, r);
   if (s != Structure::bvh) {
     if (h.section_count != 2) r.fail(std::string(to_string(s)) + " tree file with extra sections");
@@ -266,8 +311,8 @@ Scene make_scene(const detail::FileBytes& file, const FileHeader& h, const Reade
                                  : Scene(detail::make_bbox_scene(std::move(mesh), o));
   }
   if (h.section_count != 4) r.fail("bvh tree file needs exactly 4 sections, has " + n2s(h.section_count));
-  if (h.node_width == 4) return make_bvh<4>(bytes, h, std::move(mesh), file.owner, r, parallel);
-  if (h.node_width == 8) return make_bvh<8>(bytes, h, std::move(mesh), file.owner, r, parallel);
+  if (h.node_width == 4) return make_bvh<4>(bytes, h, std::move(mesh), file.owner, r, parallel, sums);
+  if (h.node_width == 8) return make_bvh<8>(bytes, h, std::move(mesh), file.owner, r, parallel, sums);
   r.fail("unsupported node width " + n2s(h.node_width));
 }
 
@@ -278,14 +323,30 @@ Scene make_scene(const detail::FileBytes& file, const FileHeader& h, const Reade
 Scene parse(const detail::FileBytes& file, const std::string& name, int threads) {
   const Reader r{name};
   const std::span<const std::byte> bytes = file.bytes;
+  file.ensure(sizeof(FileHeader));
   const FileHeader h = check_header(bytes, bytes.size(), r);
   check_table(bytes, h, r);
-  check_padding(bytes, h, r);
   return detail::with_threads(threads, [&] {
     if (detail::resolve_threads(threads) == 1) {
-      check_checksums(bytes, h, r);
-      return make_scene(file, h, r, false);
+      // One pass over the bytes: each piece is read (memory mode), hashed and checked in turn while it is in
+      // cache. Errors are reported in the same order of preference as on more threads: padding, then checksums,
+      // then structure (a structural error waits until the other two are known).
+      StreamedChecksums sums(file, h);
+      std::optional<Scene> scene;
+      std::exception_ptr structure_error;
+      try {
+        scene = make_scene(file, h, r, false, &sums);
+      } catch (const Error&) {
+        structure_error = std::current_exception();
+      }
+      file.ensure(bytes.size());
+      check_padding(bytes, h, r);
+      sums.check(r);
+      if (structure_error) std::rethrow_exception(structure_error);
+      return std::move(*scene);
     }
+    file.ensure(bytes.size());
+    check_padding(bytes, h, r);
     std::exception_ptr checksum_error, structure_error;
     std::optional<Scene> scene;
     detail::parallel_invoke(

@@ -5,6 +5,7 @@
 //   vfloat<W>, vint<W>, vmask<W>   W = 4 (SSE4.2, VEX-encoded under AVX), 8 (AVX2), 16 (AVX-512F, only when the
 //                                  build targets it: check has_lanes<16>; otherwise process 16 items as 2 x 8)
 //   load / loadu / store           aligned and unaligned float loads; load_int for uint32 lanes (prim ids, refs)
+//   gather_int                     32-bit words from lane-wise indices
 //   fmadd / fmsub                  a*b+c and a*b-c, fused (one rounding) whenever the ISA has FMA
 //   select, min, max, abs          lane-wise (min/max: see max_or_acc for NaN-tolerant accumulation)
 //   movemask, mask_from_bits       vmask <-> bit set (bit i = lane i), for bit iteration with first_bit/clear_first
@@ -92,6 +93,21 @@ inline vint<W> load_int(const std::uint32_t* p) {
 template <int W>
 inline vint<W> loadu_int(const std::uint32_t* p) {
   return vint<W>::load_unaligned(reinterpret_cast<const std::int32_t*>(p));
+}
+/// Lane-wise gather of 32-bit words: lane i = base[index[i]]. Every index must be >= 0 and in bounds. (Raw AVX2 /
+/// AVX-512 gathers: xsimd 8.1's integer gather falls back to lane-by-lane inserts.)
+template <int W>
+inline vint<W> gather_int(const std::uint32_t* base, const vint<W>& index) {
+  const auto* b = reinterpret_cast<const int*>(base);
+  if constexpr (W == 4) {
+    return _mm_i32gather_epi32(b, index, 4);
+  } else if constexpr (W == 8) {
+    return _mm256_i32gather_epi32(b, index, 4);
+  } else {
+#if defined(__AVX512F__)
+    return _mm512_i32gather_epi32(index, b, 4);
+#endif
+  }
 }
 template <int W>
 inline void store(float* p, const vfloat<W>& v) {
