@@ -266,22 +266,19 @@ class BlockCheck {
     return true;
   }
 
-  // Per-lane minima and maxima (independent across lanes, so they vectorise), then reduced.
+  // The exact bounds of the block's stored lanes (padding lanes excluded): lane-wise minima and maxima, reduced.
+  // Called only after the lanes' corners were found usable (no NaN).
   static BlockBox bounds_of(const TriangleBlock<W>& blk) {
-    float lo[3][W], hi[3][W];
-    for (int k = 0; k < W; ++k) {
-      const bool used = blk.prim[k] != invalid_prim;
-      lo[0][k] = used ? std::min(std::min(blk.v0_x[k], blk.v1_x[k]), blk.v2_x[k]) : inf;
-      lo[1][k] = used ? std::min(std::min(blk.v0_y[k], blk.v1_y[k]), blk.v2_y[k]) : inf;
-      lo[2][k] = used ? std::min(std::min(blk.v0_z[k], blk.v1_z[k]), blk.v2_z[k]) : inf;
-      hi[0][k] = used ? std::max(std::max(blk.v0_x[k], blk.v1_x[k]), blk.v2_x[k]) : -inf;
-      hi[1][k] = used ? std::max(std::max(blk.v0_y[k], blk.v1_y[k]), blk.v2_y[k]) : -inf;
-      hi[2][k] = used ? std::max(std::max(blk.v0_z[k], blk.v1_z[k]), blk.v2_z[k]) : -inf;
-    }
-    BlockBox box{{inf, inf, inf}, {-inf, -inf, -inf}};
-    for (int a = 0; a < 3; ++a)
-      for (int k = 0; k < W; ++k) box.lo[a] = std::min(box.lo[a], lo[a][k]), box.hi[a] = std::max(box.hi[a], hi[a][k]);
-    return box;
+    using VF = simd::vfloat<W>;
+    const auto used = simd::as_fmask<W>(simd::load_int<W>(blk.prim) != simd::vint<W>(-1));  // not invalid_prim
+    const auto lo = [&](const float* a, const float* b, const float* c) {
+      return simd::reduce_min<W>(simd::select<W>(used, simd::min<W>(simd::min<W>(simd::load<W>(a), simd::load<W>(b)), simd::load<W>(c)), VF(inf)));
+    };
+    const auto hi = [&](const float* a, const float* b, const float* c) {
+      return simd::reduce_max<W>(simd::select<W>(used, simd::max<W>(simd::max<W>(simd::load<W>(a), simd::load<W>(b)), simd::load<W>(c)), VF(-inf)));
+    };
+    return {{lo(blk.v0_x, blk.v1_x, blk.v2_x), lo(blk.v0_y, blk.v1_y, blk.v2_y), lo(blk.v0_z, blk.v1_z, blk.v2_z)},
+            {hi(blk.v0_x, blk.v1_x, blk.v2_x), hi(blk.v0_y, blk.v1_y, blk.v2_y), hi(blk.v0_z, blk.v1_z, blk.v2_z)}};
   }
 
   // The lane-by-lane check of a block the fast path rejected; always throws. Before marking no prim of the block
