@@ -22,5 +22,6 @@ void register_trace_cases(const SceneCases& s);
 void register_closest_cases(const SceneCases& s);
 void register_collide_cases(const SceneCases& s);
 void register_load_cases(const SceneCases& s);
+void register_hostile_cases(const SceneCases& s);  // NaN/inf rays against normal rays (cases_hostile.cpp)
 
 }  // namespace mqb

@@ -64,6 +64,7 @@ void register_all(const std::string& scene_list) {
     register_load_cases(s);
     register_trace_cases(s);
     register_closest_cases(s);
+    register_hostile_cases(s);
   }
   for (const std::string& sc : collide_scenes) {
     if (!bench_mesh_available(sc)) {

@@ -8,7 +8,9 @@
 #   tools/run.sh bench-report  build + full bench run, regenerating bench/RESULTS.md and bench/ratios.png
 #   tools/run.sh sanitize  the test suite under AddressSanitizer + UBSan (build-asan/), and the concurrency
 #                          tests under ThreadSanitizer (build-tsan/)
-#   tools/run.sh fuzz      clang libFuzzer targets (tree-file loader, OFF reader) built with ASan + UBSan in
+#   tools/run.sh portable  the test suite on the portable build (MQ_PORTABLE=ON, AVX2 baseline) in build-portable/
+#   tools/run.sh fuzz      clang libFuzzer targets (tree-file loader, queries on a fuzzed tree against the naive
+#                          baseline, OFF reader, mesh import along the CLI's path) built with ASan + UBSan in
 #                          build-fuzz/, each run for MQ_FUZZ_SECONDS (default 20) over its checked-in seed corpus
 # Environment: MQ_BUILD_DIR (default build), MQ_JOBS (default: all cores), MQ_CMAKE_ARGS (extra cmake flags).
 set -euo pipefail
@@ -74,7 +76,7 @@ cmd_sanitize() {
   sanitizer_build "$asan_dir" "address;undefined"
   log "running the test suite under ASan + UBSan"
   ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
-    "$asan_dir/tests/meshquery_tests" --no-intro --minimal
+    LSAN_OPTIONS="suppressions=$root/tools/lsan.supp" "$asan_dir/tests/meshquery_tests" --no-intro --minimal
   # Under TSan the engine's executor runs on plain std::thread instead of (uninstrumented) TBB, so TSan sees every
   # hand-over and needs no suppressions (engine/src/build/executor.hpp).
   sanitizer_build "$tsan_dir" "thread"
@@ -89,9 +91,21 @@ cmd_fuzz() {
   cmake -S "$root" -B "$dir" -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_COMPILER=clang++ -DMQ_BUILD_FUZZ=ON \
     -DMQ_SANITIZE="address;undefined" -DMQ_BUILD_TESTS=OFF -DMQ_BUILD_TOOLS=OFF -DMQ_BUILD_BENCH=OFF \
     -DMQ_FUZZ_SECONDS="${MQ_FUZZ_SECONDS:-20}" >/dev/null
-  cmake --build "$dir" -j "$jobs" --target tree_loader_fuzzer off_reader_fuzzer
+  cmake --build "$dir" -j "$jobs" --target tree_loader_fuzzer tree_query_fuzzer off_reader_fuzzer mesh_import_fuzzer
   log "running the fuzzers over their seed corpora"
   ctest --test-dir "$dir" --output-on-failure -R '^fuzz_'
+}
+
+# The portable build (MQ_PORTABLE=ON: an AVX2+FMA baseline instead of -march=native), as a distribution would ship
+# it: engine + tests only, in its own directory, then the whole test suite.
+cmd_portable() {
+  local dir="${MQ_PORTABLE_DIR:-$root/build-portable}"
+  cmd_deps
+  cmake -S "$root" -B "$dir" -DCMAKE_BUILD_TYPE=Release -DMQ_PORTABLE=ON -DMQ_BUILD_BENCH=OFF -DMQ_BUILD_TOOLS=OFF \
+    >/dev/null
+  cmake --build "$dir" -j "$jobs" --target meshquery_tests
+  log "running the test suite on the portable (AVX2 baseline) build"
+  "$dir/tests/meshquery_tests" --no-intro --minimal
 }
 
 cmd_demo() {
@@ -120,5 +134,6 @@ case "${1:-}" in
   bench-report) shift; cmd_bench_report "$@" ;;
   sanitize) cmd_sanitize ;;
   fuzz) cmd_fuzz ;;
-  *) echo "usage: tools/run.sh deps|build|demo|test|bench|bench-report|sanitize|fuzz" >&2; exit 2 ;;
+  portable) cmd_portable ;;
+  *) echo "usage: tools/run.sh deps|build|demo|test|bench|bench-report|sanitize|fuzz|portable" >&2; exit 2 ;;
 esac
