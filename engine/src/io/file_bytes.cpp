@@ -6,6 +6,7 @@
 #include <unistd.h>
 
 #include <cerrno>
+#include <cstdint>
 #include <cstring>
 #include <new>
 
@@ -13,17 +14,6 @@
 
 namespace mq::detail {
 namespace {
-
-constexpr std::align_val_t buffer_alignment{64};
-
-struct AlignedBuffer {
-  std::byte* data = nullptr;
-  explicit AlignedBuffer(std::size_t size)
-      : data(static_cast<std::byte*>(::operator new(size == 0 ? 64 : size, buffer_alignment))) {}
-  ~AlignedBuffer() { ::operator delete(data, buffer_alignment); }
-  AlignedBuffer(const AlignedBuffer&) = delete;
-  AlignedBuffer& operator=(const AlignedBuffer&) = delete;
-};
 
 struct Mapping {
   void* data = nullptr;
@@ -54,6 +44,21 @@ std::size_t open_regular(const std::string& path, Descriptor& d) {
 }
 
 }  // namespace
+
+AlignedBuffer::AlignedBuffer(std::size_t size) {
+  const bool huge = size >= huge_page;
+  region_size = (size == 0 ? 64 : size) + (huge ? huge_page : 0);
+  region = ::mmap(nullptr, region_size, PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS, -1, 0);
+  if (region == MAP_FAILED) throw std::bad_alloc();
+  auto start = reinterpret_cast<std::uintptr_t>(region);
+  if (huge) start = (start + huge_page - 1) & ~(std::uintptr_t{huge_page} - 1);
+  data = reinterpret_cast<std::byte*>(start);
+#ifdef MADV_HUGEPAGE
+  if (huge) ::madvise(data, size & ~(huge_page - 1), MADV_HUGEPAGE);
+#endif
+}
+
+AlignedBuffer::~AlignedBuffer() { ::munmap(region, region_size); }
 
 FileBytes map_file(const std::string& path) {
   Descriptor d;
