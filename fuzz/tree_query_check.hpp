@@ -46,14 +46,8 @@ inline std::vector<mq::Vec3> probe_targets(const mq::Mesh& mesh) {
 
 /// True when `scene` (a loaded tree) answers every probe like the naive baseline over its own mesh: closest hits
 /// through every ray kernel, occlusion, closest points with and without a radius, radius queries.
-///
-/// KNOWN BUG (found by this fuzzer, pinned by tests/test_fuzz_replay.cpp "known bug"): the loader does not check
-/// a KD-tree's split planes against its leaves, so a KD-tree file with a moved split (and valid checksums) loads
-/// and then returns a farther hit than the closest. Until the loader checks that, KD-tree scenes are only queried
-/// here (no crash, no sanitizer report), not compared, unless `compare_kdtree` is set.
-inline bool answers_like_naive(const mq::Scene& scene, bool compare_kdtree = false) {
+inline bool answers_like_naive(const mq::Scene& scene) {
   using namespace tree_query_detail;
-  const bool compare = compare_kdtree || scene.structure() != mq::Structure::kdtree;
   const mq::Mesh& mesh = scene.mesh();
   const mq::Scene naive = mq::Scene::build(mesh, {.structure = mq::Structure::naive, .threads = 1});
   const std::vector<mq::Vec3> targets = probe_targets(mesh);
@@ -72,26 +66,21 @@ inline bool answers_like_naive(const mq::Scene& scene, bool compare_kdtree = fal
   std::vector<mq::Hit> want(rays.size());
   for (std::size_t i = 0; i < rays.size(); ++i) {
     want[i] = naive.intersect(rays[i]);
-    const mq::Hit got = scene.intersect(rays[i]);
-    const bool occluded = scene.occluded(rays[i]);
-    if (compare && !same_hit(got, want[i])) return false;
-    if (compare && occluded != naive.occluded(rays[i])) return false;
+    if (!same_hit(scene.intersect(rays[i]), want[i])) return false;
+    if (scene.occluded(rays[i]) != naive.occluded(rays[i])) return false;
   }
   for (mq::Kernel k : {mq::Kernel::single, mq::Kernel::packet8, mq::Kernel::packet16}) {
     std::vector<mq::Hit> got(rays.size());
     scene.intersect(rays, got, {k, 1});
     for (std::size_t i = 0; i < rays.size(); ++i)
-      if (compare && !same_hit(got[i], want[i])) return false;
+      if (!same_hit(got[i], want[i])) return false;
   }
   for (const mq::Vec3& t : targets) {
     const mq::Vec3 p = t + mq::Vec3{0.1f, 0.2f, 0.3f} * scale * 0.01f;
     const float r = 0.05f * scale;
-    const mq::ClosestPoint closest = scene.closest_point(p), within = scene.closest_point(p, r);
-    const std::vector<std::uint32_t> ids = scene.triangles_within(p, r);
-    if (!compare) continue;
-    if (!same_closest(closest, naive.closest_point(p), scale)) return false;
-    if (!same_closest(within, naive.closest_point(p, r), scale)) return false;
-    if (ids != naive.triangles_within(p, r)) return false;
+    if (!same_closest(scene.closest_point(p), naive.closest_point(p), scale)) return false;
+    if (!same_closest(scene.closest_point(p, r), naive.closest_point(p, r), scale)) return false;
+    if (scene.triangles_within(p, r) != naive.triangles_within(p, r)) return false;
   }
   return true;
 }

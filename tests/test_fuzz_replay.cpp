@@ -122,21 +122,18 @@ TEST_CASE("fuzz replay: mesh import seeds import, regressions import validly or 
   fs::remove_all(scratch);
 }
 
-// Found by the tree_query fuzzer: node 8 of a small KD-tree file with one split value nudged (checksums made valid
-// again). The loader accepts it (it checks child indices, leaf ranges, prim ids, the root box and that every
-// triangle is in some leaf, but not the split planes against the leaves), and the tree then returns a farther hit
-// than the closest. should_fail: this test passes while the bug is there and fails once the loader rejects such
-// files (or they answer right) -- then drop should_fail and the KD-tree exception in tree_query_check.hpp.
-TEST_CASE("fuzz replay: known bug: KD-tree files with a moved split plane load and answer wrong" *
-          doctest::should_fail()) {
+// Found by the tree_query fuzzer (before the loader checked KD-tree leaf coverage, io/kdtree_validation.hpp): node 8
+// of a small KD-tree file with one split value nudged (checksums made valid again) loaded, and the tree returned a
+// farther hit than the closest. Now such a file must be rejected, or answer right.
+TEST_CASE("fuzz replay: KD-tree files with a moved split plane are rejected or answer right") {
   for (const char* name : {"kd_split_moved_a.tree", "kd_split_moved_b.tree"}) {
     CAPTURE(name);
     const std::vector<std::byte> bytes = with_fixed_checksums(read_bytes(source_root / "tests/fuzz_regressions/tree_query" / name));
     bool right = true;
     try {
-      right = mq_fuzz::answers_like_naive(load_scene_from_memory(bytes, name), true);
+      right = mq_fuzz::answers_like_naive(load_scene_from_memory(bytes, name));
     } catch (const Error&) {
-      // rejected: the fix
+      // rejected
     }
     CHECK(right);
   }
