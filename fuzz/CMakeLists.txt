@@ -22,4 +22,5 @@ endfunction()
 mq_fuzzer(tree_loader meshquery::engine)   # the tree-file loader, then queries on what it accepts
 mq_fuzzer(tree_query meshquery::engine)    # queries on a loaded fuzzed tree, compared with the naive baseline
 mq_fuzzer(off_reader meshquery::import)    # our OFF parser alone
+mq_fuzzer(ply_reader meshquery::import)    # our PLY parser alone (ascii, binary little and big endian)
 mq_fuzzer(mesh_import meshquery::import)   # import_mesh along the CLI's path: OFF, OBJ, PLY, STL, glTF, GLB

@@ -1,9 +1,8 @@
-// libFuzzer target: mesh import along the CLI's path (meshquery::import's import_mesh: our OFF reader, Assimp for
-// OBJ, PLY, STL, glTF and GLB). The first input byte picks the format (the file extension, byte % 6), the rest is
-// the file. import_mesh reads a path, as the CLI does, so the bytes go to a scratch file first (in /dev/shm when it
+// libFuzzer target: mesh import along the CLI's path (meshquery::import's import_mesh: our OFF and PLY readers,
+// Assimp for OBJ, STL, glTF and GLB). The first input byte picks the format (the file extension, byte % 6), the rest
+// is the file. import_mesh reads a path, as the CLI does, so the bytes go to a scratch file first (in /dev/shm when it
 // exists). Any input must either give a valid Mesh (every index in range, ids in file order) or throw mq::Error.
-// Seed files in corpus/mesh_import/ start with their selector byte (mesh_import_input.hpp). PLY is skipped for now
-// (see the known Assimp hang below); the PLY seeds stay in the corpus and are imported by tests/test_fuzz_replay.cpp.
+// Seed files in corpus/mesh_import/ start with their selector byte (mesh_import_input.hpp).
 #include <unistd.h>
 
 #include <cstddef>
@@ -37,10 +36,6 @@ bool write_file(const std::string& path, const std::uint8_t* data, std::size_t s
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   if (size < 1) return 0;
-  // KNOWN BUG, not fuzzed until fixed: Assimp 5.2's PLY loader never returns on some malformed headers (a file
-  // whose "end_header" line is cut short reads past the end in a loop; input in
-  // tests/fuzz_regressions/known_hang/). import_mesh routes .ply to Assimp, so `meshquery` hangs on such a file.
-  if (mq_fuzz::import_extension(data[0]) == std::string(".ply")) return 0;
   const std::string path = scratch_path(mq_fuzz::import_extension(data[0]));
   if (!write_file(path, data + 1, size - 1)) __builtin_trap();  // the scratch directory must be writable
   try {

@@ -142,6 +142,16 @@ cp quad.tree flip.tree && printf '\x55' | dd of=flip.tree bs=1 seek=700 conv=not
 run 1 trace flip.tree --rays rays.bin -o x.bin; err_has "flip.tree"
 printf 'this is not a mesh at all\n' > garbage.ply
 run 1 info garbage.ply; err_has garbage.ply
+# PLY goes to our own reader: a cut-short end_header (Assimp 5.2 looped forever on it) and a count far larger than
+# the file are clear errors.
+ply_head='ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\n'
+printf "${ply_head}element face 1\nproperty list uchar int vertex_indices\nend_heade" > cut.ply
+run 1 build cut.ply -o bad.tree; err_has "cut.ply: header line 9: unknown header keyword 'end_heade'"
+printf 'ply\nformat binary_little_endian 1.0\nelement vertex 4000000000\nproperty float x\nproperty float y\nproperty float z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n0000' > huge.ply
+run 1 info huge.ply; err_has "huge.ply: byte 178: element 'vertex': 4000000000 rows declared"
+printf "${ply_head}element face 1\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n" > tri.ply
+run 0 info tri.ply
+last_json '"command":"info"' '"kind":"mesh"' '"triangles":1'
 [ -e x.bin ] && fail "a failed command left x.bin"
 ls ./*.tmp-* >/dev/null 2>&1 && fail "temporary files left behind"
 

@@ -15,6 +15,7 @@
 
 #include "../fuzz/mesh_import_input.hpp"
 #include "../fuzz/tree_query_check.hpp"
+#include "io/import/ply_reader.hpp"
 #include "io/tree_format.hpp"
 
 using namespace mq;
@@ -120,6 +121,18 @@ TEST_CASE("fuzz replay: mesh import seeds import, regressions import validly or 
     CHECK(valid);
   }
   fs::remove_all(scratch);
+}
+
+TEST_CASE("fuzz replay: PLY reader seeds parse to the seed mesh, in every format") {
+  const std::vector<fs::path> seeds = files_in({source_root / "fuzz/corpus/ply_reader"});
+  REQUIRE(seeds.size() >= 5);
+  for (const fs::path& f : seeds) {
+    CAPTURE(f.string());
+    const std::vector<std::byte> bytes = read_bytes(f);
+    const Mesh mesh = detail::parse_ply({reinterpret_cast<const char*>(bytes.data()), bytes.size()}, f.string());
+    CHECK(mq_fuzz::valid_import(mesh));
+    CHECK(mesh.triangle_count() == 4);  // the quad (fanned), a degenerate triangle, a triangle
+  }
 }
 
 // Found by the tree_query fuzzer (before the loader checked KD-tree leaf coverage, io/kdtree_validation.hpp): node 8

@@ -2,12 +2,21 @@
 // included, polygons fanned from their first vertex.
 #include <doctest/doctest.h>
 
+#include <unistd.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
+#include <limits>
 #include <string>
+#include <string_view>
 #include <vector>
 
+#include "io/import/ply_reader.hpp"
 #include "meshquery/meshquery.hpp"
 
 namespace {
@@ -207,4 +216,312 @@ TEST_CASE("import: bad files give an mq::Error naming the file") {
                   mq::Error);
   CHECK_THROWS_AS(mq::import_mesh(write_file("points.obj", "v 0 0 0\nv 1 0 0\np 1\np 2\n").string()), mq::Error);
   CHECK_THROWS_AS(mq::import_mesh(scratch_dir().string()), mq::Error);
+}
+
+// ---- PLY (our own reader, io/import/ply_reader.hpp): fixtures written here in every format and type ----
+
+namespace {
+
+// One PLY value of the named type: ascii text, or binary bytes in either byte order.
+void put_value(std::string& out, const std::string& format, const std::string& type, double v) {
+  if (format == "ascii") {
+    char text[64];
+    if (type == "float" || type == "float32")
+      std::snprintf(text, sizeof(text), "%.9g ", v);
+    else if (type == "double" || type == "float64")
+      std::snprintf(text, sizeof(text), "%.17g ", v);
+    else
+      std::snprintf(text, sizeof(text), "%lld ", static_cast<long long>(v));
+    out += text;
+    return;
+  }
+  unsigned char b[8];
+  std::size_t n = 0;
+  auto store = [&](auto x) {
+    n = sizeof(x);
+    std::memcpy(b, &x, n);
+  };
+  if (type == "char" || type == "int8") store(static_cast<std::int8_t>(v));
+  else if (type == "uchar" || type == "uint8") store(static_cast<std::uint8_t>(v));
+  else if (type == "short" || type == "int16") store(static_cast<std::int16_t>(v));
+  else if (type == "ushort" || type == "uint16") store(static_cast<std::uint16_t>(v));
+  else if (type == "int" || type == "int32") store(static_cast<std::int32_t>(v));
+  else if (type == "uint" || type == "uint32") store(static_cast<std::uint32_t>(v));
+  else if (type == "float" || type == "float32") store(static_cast<float>(v));
+  else store(v);
+  if (format == "binary_big_endian") std::reverse(b, b + n);
+  out.append(reinterpret_cast<const char*>(b), n);
+}
+
+struct PlyLayout {
+  std::string format = "ascii";
+  std::string coordinate = "float";
+  std::string count = "uchar";
+  std::string index = "int";
+  std::string list_name = "vertex_indices";
+  bool extras = false;  // comments, extra per-vertex and per-face properties and lists, extra elements
+};
+
+std::string ply_file(const PlyLayout& l, const std::vector<mq::Vec3>& verts,
+                     const std::vector<std::vector<std::uint32_t>>& faces) {
+  const bool ascii = l.format == "ascii";
+  std::string s = "ply\nformat " + l.format + " 1.0\n";
+  if (l.extras) s += "comment written by test_io_import.cpp\nobj_info nothing\nelement nothing 1000000000000\n";
+  s += "element vertex " + std::to_string(verts.size()) + "\n";
+  if (l.extras) s += "property double confidence\nproperty list uchar float texture\n";
+  s += "property " + l.coordinate + " x\n";
+  if (l.extras) s += "property uchar red\n";
+  s += "property " + l.coordinate + " y\nproperty " + l.coordinate + " z\n";
+  if (l.extras) s += "property short flags\nelement edge 2\nproperty int vertex1\nproperty int vertex2\n";
+  s += "element face " + std::to_string(faces.size()) + "\n";
+  if (l.extras) s += "property uchar material\n";
+  s += "property list " + l.count + " " + l.index + " " + l.list_name + "\n";
+  if (l.extras) s += "property list int int neighbours\nproperty float area\n";
+  s += "end_header\n";
+  for (const mq::Vec3& v : verts) {
+    if (l.extras) {
+      put_value(s, l.format, "double", 0.5);
+      put_value(s, l.format, "uchar", 2), put_value(s, l.format, "float", 0.25), put_value(s, l.format, "float", 4);
+    }
+    put_value(s, l.format, l.coordinate, v.x);
+    if (l.extras) put_value(s, l.format, "uchar", 200);
+    put_value(s, l.format, l.coordinate, v.y);
+    put_value(s, l.format, l.coordinate, v.z);
+    if (l.extras) put_value(s, l.format, "short", -3);
+    if (ascii) s += "\n";
+  }
+  if (l.extras)
+    for (int e = 0; e < 2; ++e) {
+      put_value(s, l.format, "int", e), put_value(s, l.format, "int", e + 1);
+      if (ascii) s += "\n";
+    }
+  for (const std::vector<std::uint32_t>& f : faces) {
+    if (l.extras) put_value(s, l.format, "uchar", 7);
+    put_value(s, l.format, l.count, static_cast<double>(f.size()));
+    for (std::uint32_t i : f) put_value(s, l.format, l.index, i);
+    if (l.extras) {
+      put_value(s, l.format, "int", 3);
+      for (int k = 0; k < 3; ++k) put_value(s, l.format, "int", -k);
+      put_value(s, l.format, "float", 1.5);
+    }
+    if (ascii) s += "\n";
+  }
+  return s;
+}
+
+// The 5-vertex, 3-face mesh behind check_expected.
+const std::vector<std::vector<std::uint32_t>> kFaces = {{0, 1, 2, 3}, {0, 0, 1}, {1, 4, 2}};
+
+std::vector<mq::Vec3> expected_vertices() { return {std::begin(kVerts), std::end(kVerts)}; }
+
+const char* const kFormats[] = {"ascii", "binary_little_endian", "binary_big_endian"};
+
+}  // namespace
+
+TEST_CASE("import: PLY in every format, coordinate type, count type and index type keeps the triangles in order") {
+  const char* const coordinates[] = {"char", "uchar", "short", "ushort", "int", "uint", "float", "double",
+                                     "int8", "uint8", "int16", "uint16", "int32", "uint32", "float32", "float64"};
+  const char* const integers[] = {"char", "uchar", "short", "ushort", "int", "uint",
+                                  "int8", "uint8", "int16", "uint16", "int32", "uint32"};
+  for (const char* format : kFormats) {
+    CAPTURE(format);
+    for (const char* coordinate : coordinates) {
+      CAPTURE(coordinate);
+      const PlyLayout l{.format = format, .coordinate = coordinate};
+      check_expected(mq::import_mesh(write_file("t.ply", ply_file(l, expected_vertices(), kFaces)).string()));
+    }
+    for (const char* count : integers)
+      for (const char* index : integers) {
+        CAPTURE(count);
+        CAPTURE(index);
+        const PlyLayout l{.format = format, .count = count, .index = index};
+        check_expected(mq::import_mesh(write_file("t.ply", ply_file(l, expected_vertices(), kFaces)).string()));
+      }
+    for (bool extras : {false, true}) {
+      CAPTURE(extras);
+      const PlyLayout l{.format = format, .list_name = "vertex_index", .extras = extras};
+      check_expected(mq::import_mesh(write_file("t.ply", ply_file(l, expected_vertices(), kFaces)).string()));
+    }
+  }
+}
+
+TEST_CASE("import: a PLY mesh equals the OFF and OBJ of the same mesh, triangle by triangle") {
+  // Random float coordinates (exact in float; 9 significant digits in the text formats), polygons of 1 to 7
+  // corners with repeated corners, so fanning, skipped faces and degenerate triangles are all compared.
+  std::uint64_t state = 12345;
+  auto next = [&] {
+    state = state * 6364136223846793005ull + 1442695040888963407ull;
+    return static_cast<std::uint32_t>(state >> 33);
+  };
+  std::vector<mq::Vec3> verts(300);
+  for (mq::Vec3& v : verts)
+    v = {float(next() % 2000000) * 1e-3f - 1000.0f, std::ldexp(float(next() % 100000), -12), float(next()) * 1e-7f};
+  std::vector<std::vector<std::uint32_t>> faces(500);
+  for (auto& f : faces) {
+    f.resize(1 + next() % 7);
+    for (std::uint32_t& i : f) i = next() % (next() % 8 == 0 ? 4 : 300);
+  }
+  char text[128];
+  std::string off = "OFF\n" + std::to_string(verts.size()) + " " + std::to_string(faces.size()) + " 0\n", obj;
+  for (const mq::Vec3& v : verts) {
+    std::snprintf(text, sizeof(text), "%.9g %.9g %.9g\n", v.x, v.y, v.z);
+    off += text, obj += std::string("v ") + text;
+  }
+  for (const auto& f : faces) {
+    off += std::to_string(f.size());
+    for (std::uint32_t i : f) off += " " + std::to_string(i);
+    off += "\n";
+    if (f.size() < 3) continue;  // OBJ lines and points are not triangles either way
+    obj += "f";
+    for (std::uint32_t i : f) obj += " " + std::to_string(i + 1);
+    obj += "\n";
+  }
+  const mq::Mesh from_off = mq::import_mesh(write_file("r.off", off).string());
+  const mq::Mesh from_obj = mq::import_mesh(write_file("r.obj", obj).string());
+  REQUIRE(from_off.triangle_count() > 500);
+  auto same = [](const mq::Mesh& a, const mq::Mesh& b) {
+    REQUIRE(a.triangle_count() == b.triangle_count());
+    for (std::size_t t = 0; t < a.triangle_count(); ++t) {
+      CAPTURE(t);
+      const mq::Triangle x = a.triangle(t), y = b.triangle(t);
+      REQUIRE((x.v0 == y.v0 && x.v1 == y.v1 && x.v2 == y.v2));
+    }
+  };
+  same(from_off, from_obj);
+  for (const char* format : kFormats)
+    for (const char* coordinate : {"float", "double"}) {
+      CAPTURE(format);
+      CAPTURE(coordinate);
+      const PlyLayout l{.format = format, .coordinate = coordinate, .index = "uint", .extras = true};
+      same(from_off, mq::import_mesh(write_file("r.ply", ply_file(l, verts, faces)).string()));
+    }
+}
+
+TEST_CASE("import: PLY found by its magic whatever the extension, and its own errors for .ply files") {
+  const std::string ply = ply_file({.format = "binary_big_endian"}, expected_vertices(), kFaces);
+  check_expected(mq::import_mesh(write_file("mesh.data", ply).string()));
+  check_expected(mq::import_mesh(write_file("MESH.PLY", ply).string()));
+  CHECK_THROWS_WITH_AS(mq::import_mesh(write_file("hidden_ply.xyz", " ply\n" + ply.substr(4)).string()),
+                       doctest::Contains("hidden_ply.xyz"), mq::Error);
+}
+
+TEST_CASE("import: PLY non-finite and huge coordinates keep their triangles, which are then skipped") {
+  std::vector<mq::Vec3> verts = expected_vertices();
+  verts[4] = {std::numeric_limits<float>::quiet_NaN(), 1e30f, 0};
+  for (const char* format : kFormats) {
+    CAPTURE(format);
+    std::string file = ply_file({.format = format, .coordinate = "double"}, verts, kFaces);
+    const mq::Mesh m = mq::import_mesh(write_file("nan.ply", file).string());
+    REQUIRE(m.triangle_count() == 4);
+    CHECK(!m.is_finite_triangle(3));
+    CHECK(m.is_finite_triangle(0));
+  }
+  // A double beyond the float range becomes inf (not UB); a float beyond it too.
+  const std::string head = "ply\nformat ascii 1.0\nelement vertex 3\nproperty double x\nproperty float y\n"
+                           "property float z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n";
+  const mq::Mesh m = mq::import_mesh(write_file("big.ply", head + "1e300 0 0\n0 1e39 0\n0 0 inf\n3 0 1 2\n").string());
+  REQUIRE(m.triangle_count() == 1);
+  CHECK(m.triangle(0).v0.x == std::numeric_limits<float>::infinity());
+  CHECK(m.triangle(0).v1.y == std::numeric_limits<float>::infinity());
+  CHECK(!m.is_finite_triangle(0));
+}
+
+TEST_CASE("import: bad PLY files give an mq::Error naming the file and where") {
+  const std::string head = "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
+                           "property float z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n";
+  const std::string body = "0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n";
+  auto fails_with = [](const std::string& file, const std::string& bytes, const std::string& message) {
+    CAPTURE(file);
+    std::string what;
+    try {
+      (void)mq::import_mesh(write_file(file, bytes).string());
+    } catch (const mq::Error& e) {
+      what = e.what();
+    }
+    CAPTURE(what);
+    CHECK(what.find("/" + file + ": ") != std::string::npos);  // "<path>: <where>: <what>"
+    CHECK(what.find(message) != std::string::npos);
+  };
+  check_expected(mq::import_mesh(write_file("ok.ply", ply_file({}, expected_vertices(), kFaces)).string()));
+  fails_with("nomagic.ply", "plx\n" + head.substr(4) + body, "not a PLY file");
+  fails_with("noformat.ply", "ply\nelement vertex 3\n", "header line 2: 'element' before the 'format'");
+  fails_with("version.ply", "ply\nformat ascii 2.0\nend_header\n", "header line 2: unsupported PLY version");
+  fails_with("format.ply", "ply\nformat binary 1.0\nend_header\n", "header line 2: unknown format");
+  fails_with("type.ply", "ply\nformat ascii 1.0\nelement vertex 1\nproperty real x\nend_header\n",
+             "header line 4: unknown property type 'real'");
+  fails_with("floatcount.ply", "ply\nformat ascii 1.0\nelement face 1\nproperty list float int vertex_indices\n",
+             "header line 4: list count type 'float' is not an integer type");
+  fails_with("dup.ply", "ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty float x\n",
+             "header line 5: duplicate property 'x'");
+  fails_with("orphan.ply", "ply\nformat ascii 1.0\nproperty float x\n", "header line 3: 'property' before any");
+  fails_with("keyword.ply", "ply\nformat ascii 1.0\nelemnt vertex 1\n", "header line 3: unknown header keyword");
+  fails_with("noend.ply", head.substr(0, head.size() - 4), "header line 9: unknown header keyword 'end_hea'");
+  fails_with("eof.ply", head.substr(0, head.size() - 11), "no 'end_header' line");
+  fails_with("count.ply", "ply\nformat ascii 1.0\nelement vertex -3\n", "header line 3: bad count '-3'");
+  fails_with("noz.ply", "ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty float y\nend_header\n",
+             "header line 3: element 'vertex': no 'z' property");
+  fails_with("novertex.ply", "ply\nformat ascii 1.0\nend_header\n", "no 'vertex' element");
+  fails_with("noface.ply", head.substr(0, head.find("element face")) + "end_header\n0 0 0\n1 0 0\n0 1 0\n",
+             "no 'face' element");
+  fails_with("floatidx.ply", "ply\nformat ascii 1.0\nelement vertex 0\nproperty float x\nproperty float y\n"
+             "property float z\nelement face 0\nproperty list uchar float vertex_indices\nend_header\n",
+             "header line 7: element 'face': 'vertex_indices' is not a list of integers");
+  fails_with("badnum.ply", head + "0 0 0\n1 C 0\n0 1 0\n3 0 1 2\n",
+             "line 11: element 'vertex' row 1, property 'y': bad float value 'C'");
+  fails_with("range.ply", head + body.substr(0, 18) + "3 0 1 3\n",
+             "line 13: element 'face' row 0, property 'vertex_indices': corner 2: vertex index 3 out of range");
+  fails_with("negative.ply", head + body.substr(0, 18) + "3 0 -1 2\n", "corner 1: vertex index -1 out of range");
+  fails_with("uchar.ply", head + body.substr(0, 18) + "256 0 1 2\n", "value 256 out of range for type uchar");
+  fails_with("short.ply", head + body.substr(0, 18) + "3 0 1\n", "line 14: element 'face' row 0");
+  fails_with("short.ply", head + body.substr(0, 18) + "3 0 1\n", "unexpected end of file");
+  fails_with("points.ply", head + body.substr(0, 18) + "2 0 1\n", "the file contains no triangles");
+  // Counts larger than the file could hold are rejected before anything is allocated.
+  fails_with("huge.ply", "ply\nformat binary_little_endian 1.0\nelement vertex 4000000000\nproperty float x\n"
+             "property float y\nproperty float z\nelement face 1\nproperty list uchar int vertex_indices\n"
+             "end_header\n" + std::string(40, '\0'),
+             "element 'vertex': 4000000000 rows declared, more than the rest of the file");
+  fails_with("hugeascii.ply", "ply\nformat ascii 1.0\nelement vertex 18446744073709551615\nproperty float x\n"
+             "property float y\nproperty float z\nelement face 1\nproperty list uchar int vertex_indices\n"
+             "end_header\n0 0 0\n", "more than 2^32-1 vertices");
+  fails_with("hugelist.ply", "ply\nformat binary_big_endian 1.0\nelement vertex 3\nproperty uchar x\n"
+             "property uchar y\nproperty uchar z\nelement face 1\nproperty list uint uint vertex_indices\n"
+             "end_header\n" + std::string(9, '\0') + "\xff\xff\xff\xff" + std::string(12, '\0'),
+             "list of 4294967295 items longer than the rest of the file");
+  fails_with("cut.ply", ply_file({.format = "binary_little_endian"}, expected_vertices(), kFaces).substr(0, 260),
+             "byte 260: element 'face' row 2, property 'vertex_indices': list of 3 items longer than the rest");
+  fails_with("cut2.ply", ply_file({.format = "binary_little_endian"}, expected_vertices(), kFaces).substr(0, 246),
+             "byte 246: element 'face' row 1, property 'vertex_indices': unexpected end of file");
+}
+
+TEST_CASE("import: every truncation of a binary and an ascii PLY file is a valid mesh or an mq::Error") {
+  for (const char* format : {"ascii", "binary_big_endian"}) {
+    const std::string full = ply_file({.format = format, .extras = true}, expected_vertices(), kFaces);
+    for (std::size_t n = 0; n < full.size(); ++n) {
+      CAPTURE(n);
+      try {
+        const mq::Mesh m = mq::detail::parse_ply(std::string_view(full).substr(0, n), "cut.ply");
+        CHECK(m.triangle_count() <= 4);  // an ascii file cut inside the last number still parses
+      } catch (const mq::Error& e) {
+        CHECK(std::string(e.what()).starts_with("cut.ply: "));
+      }
+    }
+  }
+}
+
+TEST_CASE("import: the PLY inputs that hung and leaked in Assimp give clear errors") {
+  const fs::path regressions = fs::path(__FILE__).parent_path() / "fuzz_regressions/mesh_import";
+  auto without_selector = [&](const char* name, const char* as) {
+    std::ifstream in(regressions / name, std::ios::binary);
+    std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    REQUIRE(bytes.size() > 1);
+    return write_file(as, bytes.substr(1)).string();
+  };
+  // The "end_header" line is cut short (Assimp 5.2 read past the end in a loop, forever).
+  CHECK_THROWS_WITH_AS(mq::import_mesh(without_selector("ply_assimp_read_loop.ply", "loop.ply")),
+                       doctest::Contains("loop.ply: header line 9: unknown header keyword 'end_heade:4}]}],"),
+                       mq::Error);
+  // A vertex line "1 C 0" (Assimp 5.2 leaked the meshes it was building when it threw).
+  CHECK_THROWS_WITH_AS(mq::import_mesh(without_selector("ply_bad_vertex_assimp_leak.ply", "leak.ply")),
+                       doctest::Contains("leak.ply: line 11: element 'vertex' row 1, property 'y': bad float value 'C'"),
+                       mq::Error);
 }

@@ -10,7 +10,7 @@
 #                          tests under ThreadSanitizer (build-tsan/)
 #   tools/run.sh portable  the test suite on the portable build (MQ_PORTABLE=ON, AVX2 baseline) in build-portable/
 #   tools/run.sh fuzz      clang libFuzzer targets (tree-file loader, queries on a fuzzed tree against the naive
-#                          baseline, OFF reader, mesh import along the CLI's path) built with ASan + UBSan in
+#                          baseline, OFF and PLY readers, mesh import along the CLI's path) built with ASan + UBSan in
 #                          build-fuzz/, each run for MQ_FUZZ_SECONDS (default 20) over its checked-in seed corpus
 # Environment: MQ_BUILD_DIR (default build), MQ_JOBS (default: all cores), MQ_CMAKE_ARGS (extra cmake flags).
 set -euo pipefail
@@ -91,7 +91,8 @@ cmd_fuzz() {
   cmake -S "$root" -B "$dir" -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_COMPILER=clang++ -DMQ_BUILD_FUZZ=ON \
     -DMQ_SANITIZE="address;undefined" -DMQ_BUILD_TESTS=OFF -DMQ_BUILD_TOOLS=OFF -DMQ_BUILD_BENCH=OFF \
     -DMQ_FUZZ_SECONDS="${MQ_FUZZ_SECONDS:-20}" >/dev/null
-  cmake --build "$dir" -j "$jobs" --target tree_loader_fuzzer tree_query_fuzzer off_reader_fuzzer mesh_import_fuzzer
+  cmake --build "$dir" -j "$jobs" --target tree_loader_fuzzer tree_query_fuzzer off_reader_fuzzer ply_reader_fuzzer \
+    mesh_import_fuzzer
   log "running the fuzzers over their seed corpora"
   ctest --test-dir "$dir" --output-on-failure -R '^fuzz_'
 }

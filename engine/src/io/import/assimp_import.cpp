@@ -1,10 +1,13 @@
 // Mesh import through Assimp (libassimp-dev). Lives in the separate target meshquery::import so the engine's link
-// interface stays free of Assimp. OFF files go to our own reader (off_reader.hpp explains why).
+// interface stays free of Assimp. OFF and PLY files go to our own readers (off_reader.hpp, ply_reader.hpp explain
+// why): by extension, and PLY also by its "ply" magic line whatever the extension (Assimp would pick its own PLY
+// loader by content).
 //
 // Order guarantee: primitive ids are the triangles in file order. We therefore ask Assimp for no post-processing
 // at all: aiProcess_Triangulate ear-clips polygons and re-picks the fan start of concave quads, JoinVertices /
 // FindDegenerates / SortByPType / PreTransformVertices reorder, merge or drop faces. We fan-triangulate each
 // polygon from its first vertex ourselves and concatenate aiScene::mMeshes in index order.
+#include <assimp/BaseImporter.h>
 #include <assimp/Importer.hpp>
 #include <assimp/scene.h>
 
@@ -14,10 +17,13 @@
 #include <fstream>
 #include <iterator>
 #include <string>
+#include <string_view>
 #include <system_error>
 #include <vector>
 
+#include "io/import/imported_mesh.hpp"
 #include "io/import/off_reader.hpp"
+#include "io/import/ply_reader.hpp"
 #include "meshquery/io.hpp"
 
 namespace mq {
@@ -68,6 +74,22 @@ void append_mesh(const std::string& path, unsigned mesh_index, const aiMesh& mes
   }
 }
 
+std::string read_file(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw Error(path + ": cannot open");
+  std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  if (in.bad()) throw Error(path + ": read failed");
+  return bytes;
+}
+
+bool starts_with_ply_magic(const std::string& path) {
+  char head[5] = {};
+  std::ifstream in(path, std::ios::binary);
+  in.read(head, sizeof(head));
+  const std::string_view h(head, static_cast<std::size_t>(in.gcount()));
+  return h.starts_with("ply\n") || h.starts_with("ply\r\n");
+}
+
 }  // namespace
 
 Mesh import_mesh(const std::string& path) {
@@ -80,14 +102,16 @@ Mesh import_mesh(const std::string& path) {
 
   std::string ext = std::filesystem::path(path).extension().string();
   std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
-  if (ext == ".off") {
-    std::ifstream in(path, std::ios::binary);
-    const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-    if (!in && !in.eof()) throw Error(path + ": read failed");
-    return detail::parse_off(text, path);
-  }
+  if (ext == ".off") return detail::parse_off(read_file(path), path);
+  if (ext == ".ply" || starts_with_ply_magic(path)) return detail::parse_ply(read_file(path), path);
 
   Assimp::Importer importer;
+  // Nothing reaches Assimp's own PLY loader (it can loop forever on a bad header), even a file Assimp would take
+  // for PLY by its content: take the loader out of this importer, which then no longer owns it.
+  if (Assimp::BaseImporter* assimp_ply = importer.GetImporter(".ply")) {
+    importer.UnregisterLoader(assimp_ply);
+    delete assimp_ply;
+  }
   const aiScene* scene = importer.ReadFile(path, 0u);
   if (scene == nullptr) {
     std::string why = importer.GetErrorString();
@@ -104,12 +128,7 @@ Mesh import_mesh(const std::string& path) {
     if (scene->mMeshes[m] == nullptr) continue;
     append_mesh(path, m, *scene->mMeshes[m], transform[m], positions, indices);
   }
-  if (indices.empty()) throw Error(path + ": the file contains no triangles");
-  try {
-    return Mesh::from_indexed(positions, indices);
-  } catch (const Error& e) {
-    throw Error(path + ": " + e.what());
-  }
+  return detail::imported_mesh(positions, indices, path);
 }
 
 }  // namespace mq

@@ -4,6 +4,8 @@
 #include <cstdint>
 #include <vector>
 
+#include "io/import/imported_mesh.hpp"
+
 namespace mq::detail {
 namespace {
 
@@ -118,12 +120,7 @@ Mesh parse_off(std::string_view text, const std::string& name) {
     }
     for (std::size_t k = 1; k + 1 < corners.size(); ++k) indices.insert(indices.end(), {corners[0], corners[k], corners[k + 1]});
   }
-  if (indices.empty()) throw Error(name + ": the file contains no triangles");
-  try {
-    return Mesh::from_indexed(positions, indices);
-  } catch (const Error& e) {
-    throw Error(name + ": " + e.what());
-  }
+  return imported_mesh(positions, indices, name);
 }
 
 }  // namespace mq::detail
