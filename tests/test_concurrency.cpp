@@ -6,6 +6,8 @@
 #include <algorithm>
 #include <cstring>
 #include <thread>
+#include <type_traits>
+#include <utility>
 #include <vector>
 
 #include "bvh/bvh_scene.hpp"
@@ -116,5 +118,29 @@ TEST_CASE("concurrency: parallel builds, several at once, give the one-thread tr
       for (auto& th : threads) th.join();
       for (int b = 0; b < builders; ++b) CHECK(got[b] == want);
     }
+  }
+}
+
+// A built scene is immutable: Scene has no member that changes its structure (only the static build and
+// assignment, which swaps in another shared structure), and every query is const. So "building while querying the
+// same object" cannot happen: rebuilding a Scene variable while another thread queries a copy of it leaves that
+// copy's structure alive and its answers unchanged (TSan sees no race).
+TEST_CASE("concurrency: a built scene is immutable; reassigning a Scene while a copy is queried changes nothing") {
+  static_assert(std::is_same_v<decltype(std::declval<const Scene&>().impl()), const detail::SceneImpl&>);
+  const Mesh first = test::sphere(12, 24, 1.0f, {}, 0.05f, 3), second = test::random_soup(9, 3000);
+  const std::vector<Ray> rays = test::random_rays(8, 1000, test::bounds(first));
+  for (const auto& config : test::all_structures()) {
+    CAPTURE(config.name);
+    Scene shared = Scene::build(first, config.options);
+    std::vector<Hit> want(rays.size());
+    for (std::size_t i = 0; i < rays.size(); ++i) want[i] = shared.intersect(rays[i]);
+    int mismatches = 0;
+    std::thread reader([&, copy = shared] {
+      for (int round = 0; round < 3; ++round)
+        for (std::size_t i = 0; i < rays.size(); ++i) mismatches += !same_hit(copy.intersect(rays[i]), want[i]);
+    });
+    for (int round = 0; round < 3; ++round) shared = Scene::build(round % 2 ? first : second, config.options);
+    reader.join();
+    CHECK(mismatches == 0);
   }
 }
