@@ -64,7 +64,7 @@ void add_build_command(CLI::App& app) {
   cmd->add_option("--leaf-size", args->leaf_size, "most triangles per leaf (1..64)")->check(CLI::Range(1, 64));
   cmd->add_option("--bins", args->bins, "SAH bins per axis (2..32)")->check(CLI::Range(2, 32));
   cmd->add_option("--structure", args->structure, "bvh or kdtree")->check(CLI::IsMember({"bvh", "kdtree"}));
-  cmd->add_option("--threads", args->threads, "worker threads, 0 = all")->check(CLI::NonNegativeNumber);
+  add_threads_option(*cmd, args->threads);
   cmd->callback([args] { run_build(*args); });
 }
 

@@ -35,6 +35,23 @@ OpenedScene open_scene(const std::string& path, const mq::BuildOptions& options,
 /// Imports a mesh file; errors name the file.
 mq::Mesh load_mesh(const std::string& path);
 
+/// How a SCENE given as a mesh file is built: `structure` as given to --structure (empty: bvh), `threads` (--threads).
+mq::BuildOptions scene_build_options(const std::string& structure, int threads);
+
+/// The options several commands share, registered the same way everywhere.
+void add_threads_option(CLI::App& cmd, int& threads);
+void add_kernel_option(CLI::App& cmd, std::string& kernel);
+void add_structure_option(CLI::App& cmd, std::string& structure,
+                          const char* help = "structure to build when SCENE is a mesh (default bvh)");
+
+/// Bounds of a mesh's finite triangles (empty when there is none), and counts of its non-finite and zero-area
+/// triangles.
+struct MeshSummary {
+  mq::Aabb bounds;
+  std::uint64_t non_finite = 0, degenerate = 0;
+};
+MeshSummary summarize(const mq::Mesh& mesh);
+
 /// Builds with an elapsed-time indicator on stderr when stderr is a terminal.
 mq::Scene build_with_progress(mq::Mesh mesh, const mq::BuildOptions& options);
 
@@ -61,6 +78,9 @@ int resolved_threads(int threads);
 /// Seconds since `start`.
 double seconds_since(std::chrono::steady_clock::time_point start);
 
+/// Millions of `count` per second, 0 when no time was measured (the human-readable summary lines).
+double millions_per_second(std::uint64_t count, double seconds);
+
 /// One JSON object, printed as the last line of stdout by every command.
 class JsonReport {
  public:
@@ -72,6 +92,10 @@ class JsonReport {
   JsonReport& add(const std::string& key, int value) { return add(key, static_cast<std::uint64_t>(value)); }
   /// count, seconds, per_second = count / seconds (null when seconds is 0).
   JsonReport& add_rate(std::uint64_t count, double seconds);
+  /// add_rate, then threads: the threads a --threads value resolves to.
+  JsonReport& add_run(std::uint64_t count, double seconds, int threads);
+  /// A 64-bit value as 16 hex digits (a string).
+  JsonReport& add_hex(const std::string& key, std::uint64_t value);
   /// build_seconds or load_seconds.
   JsonReport& add_origin(const OpenedScene& s) { return add(s.loaded ? "load_seconds" : "build_seconds", s.seconds); }
   void print() const;

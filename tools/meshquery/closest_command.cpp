@@ -17,9 +17,7 @@ struct ClosestArgs {
 
 void run_closest(const ClosestArgs& a) {
   if (!(a.max_dist >= 0.0f)) throw UsageError("--max-dist must be >= 0");
-  mq::BuildOptions build;
-  build.structure = a.structure.empty() ? mq::Structure::bvh : mq::parse_structure(a.structure);
-  build.threads = a.threads;
+  const mq::BuildOptions build = scene_build_options(a.structure, a.threads);
   const std::vector<mq::Vec3> points = read_records<mq::Vec3>(a.points, "POINTS");
   const OpenedScene s = open_scene(a.scene, build, a.structure);
 
@@ -32,9 +30,9 @@ void run_closest(const ClosestArgs& a) {
   write_records<mq::ClosestPoint>(a.output, out);
 
   std::printf("closest points of %zu points on %s: %llu found, %.3f Mqueries/s\n", points.size(), a.scene.c_str(),
-              static_cast<unsigned long long>(found), seconds > 0 ? points.size() / seconds * 1e-6 : 0.0);
+              static_cast<unsigned long long>(found), millions_per_second(points.size(), seconds));
   JsonReport r("closest");
-  r.add_rate(points.size(), seconds).add("threads", resolved_threads(a.threads)).add_origin(s);
+  r.add_run(points.size(), seconds, a.threads).add_origin(s);
   r.add("found", found).add("max_dist", static_cast<double>(a.max_dist));
   r.add("structure", mq::to_string(s.scene.structure()));
   r.print();
@@ -49,9 +47,8 @@ void add_closest_command(CLI::App& app) {
   cmd->add_option("--points", args->points, "POINTS file: 12-byte records x y z")->required();
   cmd->add_option("-o,--output", args->output, "OUT file: 32-byte records cx cy cz distance u v prim 0")->required();
   cmd->add_option("--max-dist", args->max_dist, "search radius (default: unlimited)");
-  cmd->add_option("--structure", args->structure, "structure to build when SCENE is a mesh (default bvh)")
-      ->check(CLI::IsMember({"bvh", "kdtree", "naive", "bbox"}));
-  cmd->add_option("--threads", args->threads, "worker threads, 0 = all")->check(CLI::NonNegativeNumber);
+  add_structure_option(*cmd, args->structure);
+  add_threads_option(*cmd, args->threads);
   cmd->callback([args] { run_closest(*args); });
 }
 

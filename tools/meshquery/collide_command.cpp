@@ -30,9 +30,7 @@ mq::Transform parse_transform(const std::vector<float>& m) {
 
 void run_collide(const CollideArgs& a) {
   const mq::Transform b_to_a = parse_transform(a.transform);
-  mq::BuildOptions build;
-  build.structure = a.structure.empty() ? mq::Structure::bvh : mq::parse_structure(a.structure);
-  build.threads = a.threads;
+  const mq::BuildOptions build = scene_build_options(a.structure, a.threads);
   const OpenedScene sa = open_scene(a.a, build, a.structure);
   const OpenedScene sb = open_scene(a.b, build, a.structure);
 
@@ -45,7 +43,7 @@ void run_collide(const CollideArgs& a) {
   std::printf("collide %s (%zu triangles) with %s (%zu triangles): %zu intersecting pairs in %.3f s\n", a.a.c_str(),
               sa.scene.mesh().triangle_count(), a.b.c_str(), sb.scene.mesh().triangle_count(), pairs.size(), seconds);
   JsonReport r("collide");
-  r.add_rate(pairs.size(), seconds).add("threads", resolved_threads(a.threads));
+  r.add_run(pairs.size(), seconds, a.threads);
   double build_seconds = 0, load_seconds = 0;
   for (const OpenedScene* s : {&sa, &sb}) (s->loaded ? load_seconds : build_seconds) += s->seconds;
   if (!sa.loaded || !sb.loaded) r.add("build_seconds", build_seconds);
@@ -66,9 +64,8 @@ void add_collide_command(CLI::App& app) {
   cmd->add_option("-o,--output", args->output, "PAIRS file: 8-byte records prim_a prim_b, sorted")->required();
   cmd->add_option("--transform-b", args->transform, "row-major 4x4 matrix applied to B's vertices (16 numbers)")
       ->expected(16);
-  cmd->add_option("--structure", args->structure, "structure to build for mesh files (default bvh)")
-      ->check(CLI::IsMember({"bvh", "kdtree", "naive", "bbox"}));
-  cmd->add_option("--threads", args->threads, "worker threads, 0 = all")->check(CLI::NonNegativeNumber);
+  add_structure_option(*cmd, args->structure, "structure to build for mesh files (default bvh)");
+  add_threads_option(*cmd, args->threads);
   cmd->callback([args] { run_collide(*args); });
 }
 

@@ -23,7 +23,46 @@ int resolved_threads(int threads) {
   return std::max(1u, std::thread::hardware_concurrency());
 }
 
+double millions_per_second(std::uint64_t count, double seconds) {
+  return seconds > 0 ? static_cast<double>(count) / seconds * 1e-6 : 0.0;
+}
+
 mq::Mesh load_mesh(const std::string& path) { return mq::import_mesh(path); }
+
+mq::BuildOptions scene_build_options(const std::string& structure, int threads) {
+  mq::BuildOptions build;
+  build.structure = structure.empty() ? mq::Structure::bvh : mq::parse_structure(structure);
+  build.threads = threads;
+  return build;
+}
+
+void add_threads_option(CLI::App& cmd, int& threads) {
+  cmd.add_option("--threads", threads, "worker threads, 0 = all")->check(CLI::NonNegativeNumber);
+}
+
+void add_kernel_option(CLI::App& cmd, std::string& kernel) {
+  cmd.add_option("--kernel", kernel, "ray kernel")->check(CLI::IsMember({"auto", "single", "packet8", "packet16"}));
+}
+
+void add_structure_option(CLI::App& cmd, std::string& structure, const char* help) {
+  cmd.add_option("--structure", structure, help)->check(CLI::IsMember({"bvh", "kdtree", "naive", "bbox"}));
+}
+
+MeshSummary summarize(const mq::Mesh& mesh) {
+  MeshSummary s;
+  for (std::size_t t = 0; t < mesh.triangle_count(); ++t) {
+    if (!mesh.is_finite_triangle(t)) {
+      ++s.non_finite;
+      continue;
+    }
+    const mq::Triangle tri = mesh.triangle(t);
+    if (mq::length(mq::cross(tri.v1 - tri.v0, tri.v2 - tri.v0)) == 0.0f) ++s.degenerate;
+    s.bounds.grow(tri.v0);
+    s.bounds.grow(tri.v1);
+    s.bounds.grow(tri.v2);
+  }
+  return s;
+}
 
 mq::Scene build_with_progress(mq::Mesh mesh, const mq::BuildOptions& options) {
   if (!::isatty(STDERR_FILENO)) return mq::Scene::build(std::move(mesh), options);
@@ -141,6 +180,17 @@ JsonReport& JsonReport::add_rate(std::uint64_t count, double seconds) {
   add("count", count);
   add("seconds", seconds);
   return add("per_second", seconds > 0 ? static_cast<double>(count) / seconds : std::nan(""));
+}
+
+JsonReport& JsonReport::add_run(std::uint64_t count, double seconds, int threads) {
+  add_rate(count, seconds);
+  return add("threads", resolved_threads(threads));
+}
+
+JsonReport& JsonReport::add_hex(const std::string& key, std::uint64_t value) {
+  char hex[32];
+  std::snprintf(hex, sizeof(hex), "%016llx", static_cast<unsigned long long>(value));
+  return add(key, hex);
 }
 
 void JsonReport::print() const {

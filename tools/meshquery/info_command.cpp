@@ -11,22 +11,6 @@ struct InfoArgs {
   std::string input;
 };
 
-mq::Aabb bounds_of(const mq::Mesh& mesh, std::uint64_t& non_finite, std::uint64_t& degenerate) {
-  mq::Aabb box;
-  for (std::size_t t = 0; t < mesh.triangle_count(); ++t) {
-    if (!mesh.is_finite_triangle(t)) {
-      ++non_finite;
-      continue;
-    }
-    const mq::Triangle tri = mesh.triangle(t);
-    if (mq::length(mq::cross(tri.v1 - tri.v0, tri.v2 - tri.v0)) == 0.0f) ++degenerate;
-    box.grow(tri.v0);
-    box.grow(tri.v1);
-    box.grow(tri.v2);
-  }
-  return box;
-}
-
 void add_bounds(JsonReport& r, const mq::Aabb& box) {
   r.add("lo_x", box.lo.x).add("lo_y", box.lo.y).add("lo_z", box.lo.z);
   r.add("hi_x", box.hi.x).add("hi_y", box.hi.y).add("hi_z", box.hi.z);
@@ -59,9 +43,7 @@ void info_tree(const std::string& path) {
   r.add("leaves", st.leaves).add("depth", st.depth).add("sah_cost", st.sah_cost).add("bytes", st.bytes);
   r.add("bytes_per_triangle", st.bytes_per_triangle).add("file_bytes", h.file_bytes);
   r.add("build_seconds", h.build_seconds).add("leaf_size", h.options.max_leaf_size).add("bins", h.options.bins);
-  char hash[32];
-  std::snprintf(hash, sizeof(hash), "%016llx", static_cast<unsigned long long>(h.triangle_hash));
-  r.add("triangle_hash", hash);
+  r.add_hex("triangle_hash", h.triangle_hash);
   r.print();
 }
 
@@ -69,8 +51,9 @@ void info_mesh(const std::string& path) {
   const auto start = std::chrono::steady_clock::now();
   const mq::Mesh mesh = load_mesh(path);
   const double load_seconds = seconds_since(start);
-  std::uint64_t non_finite = 0, degenerate = 0;
-  const mq::Aabb box = bounds_of(mesh, non_finite, degenerate);
+  const MeshSummary summary = summarize(mesh);
+  const mq::Aabb& box = summary.bounds;
+  const std::uint64_t non_finite = summary.non_finite, degenerate = summary.degenerate;
   std::printf("%s: mesh, %zu triangles, %zu vertices, %llu zero-area, %llu with non-finite corners\n", path.c_str(),
               mesh.triangle_count(), mesh.vertex_count(), static_cast<unsigned long long>(degenerate),
               static_cast<unsigned long long>(non_finite));
@@ -83,9 +66,7 @@ void info_mesh(const std::string& path) {
   r.add("vertices", static_cast<std::uint64_t>(mesh.vertex_count()));
   r.add("degenerate_triangles", degenerate).add("non_finite_triangles", non_finite);
   add_bounds(r, box);
-  char hash[32];
-  std::snprintf(hash, sizeof(hash), "%016llx", static_cast<unsigned long long>(mq::triangle_hash(mesh)));
-  r.add("triangle_hash", hash);
+  r.add_hex("triangle_hash", mq::triangle_hash(mesh));
   r.print();
 }
 

@@ -60,17 +60,10 @@ mq::Vec3 cosine_direction(mq::Vec3 n, float u1, float u2) {
 
 std::uint8_t to_byte(float c) { return static_cast<std::uint8_t>(std::clamp(std::sqrt(c), 0.0f, 1.0f) * 255.0f + 0.5f); }
 
-mq::Aabb finite_bounds(const mq::Mesh& mesh) {
-  mq::Aabb box;
-  for (std::size_t t = 0; t < mesh.triangle_count(); ++t)
-    if (mesh.is_finite_triangle(t)) {
-      const mq::Triangle tri = mesh.triangle(t);
-      box.grow(tri.v0);
-      box.grow(tri.v1);
-      box.grow(tri.v2);
-    }
-  if (box.is_empty()) box = {{-1, -1, -1}, {1, 1, 1}};
-  return box;
+// The box the camera frames: the finite triangles' bounds, or the unit cube around the origin when there is none.
+mq::Aabb framed_bounds(const mq::Mesh& mesh) {
+  const mq::Aabb box = summarize(mesh).bounds;
+  return box.is_empty() ? mq::Aabb{{-1, -1, -1}, {1, 1, 1}} : box;
 }
 
 Camera make_camera(const RenderArgs& a, const mq::Aabb& box, bool default_scene) {
@@ -95,9 +88,7 @@ void run_render(const RenderArgs& a) {
   parse_size(a.size, width, height);
   if (!(a.fov > 0.0f && a.fov < 180.0f)) throw UsageError("--fov must be in (0, 180) degrees");
   if (!(a.ao_radius > 0.0f)) throw UsageError("--ao-radius must be > 0");
-  mq::BuildOptions build;
-  build.structure = a.structure.empty() ? mq::Structure::bvh : mq::parse_structure(a.structure);
-  build.threads = a.threads;
+  const mq::BuildOptions build = scene_build_options(a.structure, a.threads);
   const mq::QueryOptions query{mq::parse_kernel(a.kernel), a.threads};
 
   OpenedScene s;
@@ -109,7 +100,7 @@ void run_render(const RenderArgs& a) {
     s = open_scene(a.scene, build, a.structure);
   }
   const mq::Mesh& mesh = s.scene.mesh();
-  const mq::Aabb box = finite_bounds(mesh);
+  const mq::Aabb box = framed_bounds(mesh);
   const float radius = 0.5f * mq::length(box.extent());
   const Camera cam = make_camera(a, box, a.scene.empty());
 
@@ -179,10 +170,10 @@ void run_render(const RenderArgs& a) {
   std::printf("rendered %dx%d of %s (%zu triangles): %zu rays (%zu primary, %zu occlusion) in %.3f s = %.2f Mrays/s,"
               " wrote %s\n", width, height, a.scene.empty() ? "the default scene" : a.scene.c_str(),
               mesh.triangle_count(), rays, primary.size(), secondary.size(), seconds,
-              seconds > 0 ? rays / seconds * 1e-6 : 0.0, a.output.c_str());
+              millions_per_second(rays, seconds), a.output.c_str());
   JsonReport r("render");
-  r.add_rate(rays, seconds).add("threads", resolved_threads(a.threads)).add_origin(s);
-  r.add("mrays_per_second", seconds > 0 ? rays / seconds * 1e-6 : 0.0);
+  r.add_run(rays, seconds, a.threads).add_origin(s);
+  r.add("mrays_per_second", millions_per_second(rays, seconds));
   r.add("primary_rays", static_cast<std::uint64_t>(primary.size()));
   r.add("occlusion_rays", static_cast<std::uint64_t>(secondary.size()));
   r.add("width", width).add("height", height).add("triangles", static_cast<std::uint64_t>(mesh.triangle_count()));
@@ -206,10 +197,9 @@ void add_render_command(CLI::App& app) {
   cmd->add_option("--target", args->target, "point looked at x y z (default: the scene centre)")->expected(3);
   cmd->add_option("--up", args->up, "up direction x y z (default 0 1 0)")->expected(3);
   cmd->add_option("--fov", args->fov, "vertical field of view in degrees (default 40)");
-  cmd->add_option("--kernel", args->kernel, "ray kernel")->check(CLI::IsMember({"auto", "single", "packet8", "packet16"}));
-  cmd->add_option("--structure", args->structure, "structure to build when SCENE is a mesh (default bvh)")
-      ->check(CLI::IsMember({"bvh", "kdtree", "naive", "bbox"}));
-  cmd->add_option("--threads", args->threads, "worker threads, 0 = all")->check(CLI::NonNegativeNumber);
+  add_kernel_option(*cmd, args->kernel);
+  add_structure_option(*cmd, args->structure);
+  add_threads_option(*cmd, args->threads);
   cmd->callback([args] { run_render(*args); });
 }
 

@@ -15,9 +15,7 @@ struct TraceArgs {
 };
 
 void run_trace(const TraceArgs& a) {
-  mq::BuildOptions build;
-  build.structure = a.structure.empty() ? mq::Structure::bvh : mq::parse_structure(a.structure);
-  build.threads = a.threads;
+  const mq::BuildOptions build = scene_build_options(a.structure, a.threads);
   const mq::QueryOptions query{mq::parse_kernel(a.kernel), a.threads};
   const std::vector<mq::Ray> rays = read_records<mq::Ray>(a.rays, "RAYS");  // before the (slow) build
   const OpenedScene s = open_scene(a.scene, build, a.structure);
@@ -40,9 +38,9 @@ void run_trace(const TraceArgs& a) {
   }
   std::printf("traced %zu rays (%s) against %s: %llu %s, %.3f Mrays/s\n", rays.size(),
               a.occluded ? "any hit" : "closest hit", a.scene.c_str(), static_cast<unsigned long long>(hits_found),
-              a.occluded ? "occluded" : "hits", seconds > 0 ? rays.size() / seconds * 1e-6 : 0.0);
+              a.occluded ? "occluded" : "hits", millions_per_second(rays.size(), seconds));
   JsonReport r("trace");
-  r.add_rate(rays.size(), seconds).add("threads", resolved_threads(a.threads)).add_origin(s);
+  r.add_run(rays.size(), seconds, a.threads).add_origin(s);
   r.add("hits", hits_found).add("occluded", a.occluded ? "true" : "false");
   r.add("kernel", a.kernel).add("structure", mq::to_string(s.scene.structure())).add("width", s.scene.width());
   r.print();
@@ -58,10 +56,9 @@ void add_trace_command(CLI::App& app) {
   cmd->add_option("-o,--output", args->output, "HITS file: 16-byte records t prim u v (or 1 byte with --occluded)")
       ->required();
   cmd->add_flag("--occluded", args->occluded, "any-hit queries: 1 byte per ray, 1 = occluded");
-  cmd->add_option("--kernel", args->kernel, "ray kernel")->check(CLI::IsMember({"auto", "single", "packet8", "packet16"}));
-  cmd->add_option("--structure", args->structure, "structure to build when SCENE is a mesh (default bvh)")
-      ->check(CLI::IsMember({"bvh", "kdtree", "naive", "bbox"}));
-  cmd->add_option("--threads", args->threads, "worker threads, 0 = all")->check(CLI::NonNegativeNumber);
+  add_kernel_option(*cmd, args->kernel);
+  add_structure_option(*cmd, args->structure);
+  add_threads_option(*cmd, args->threads);
   cmd->callback([args] { run_trace(*args); });
 }
 

@@ -48,14 +48,7 @@ class BboxScene final : public SceneImpl {
 
   Structure structure() const override { return Structure::bbox; }
   SceneStats stats() const override {
-    SceneStats s;
-    s.structure = Structure::bbox;
-    s.triangles = mesh().triangle_count();
-    s.referenced_triangles = prims_.size();
-    s.bytes = prims_.size() * sizeof(std::uint32_t) + sizeof(Aabb);
-    s.bytes_per_triangle = s.triangles ? double(s.bytes) / double(s.triangles) : 0.0;
-    s.build_seconds = build_seconds_;
-    return s;
+    return prim_list_stats(Structure::bbox, mesh(), prims_.size(), sizeof(Aabb), build_seconds_);
   }
 
   Hit intersect(const Ray& ray) const override {

@@ -16,6 +16,18 @@ std::vector<std::uint32_t> finite_triangles(const Mesh& mesh) {
   return prims;
 }
 
+SceneStats prim_list_stats(Structure structure, const Mesh& mesh, std::size_t prim_count, std::size_t extra_bytes,
+                           double build_seconds) {
+  SceneStats s;
+  s.structure = structure;
+  s.triangles = mesh.triangle_count();
+  s.referenced_triangles = prim_count;
+  s.bytes = prim_count * sizeof(std::uint32_t) + extra_bytes;
+  s.bytes_per_triangle = s.triangles ? double(s.bytes) / double(s.triangles) : 0.0;
+  s.build_seconds = build_seconds;
+  return s;
+}
+
 Hit brute_force_intersect(const Mesh& mesh, std::span<const std::uint32_t> prims, const Ray& ray) {
   Hit best;
   const WatertightRay w = make_watertight_ray(ray);

@@ -9,6 +9,7 @@
 #include <span>
 #include <vector>
 
+#include "meshquery/build.hpp"
 #include "meshquery/mesh.hpp"
 #include "meshquery/types.hpp"
 
@@ -16,6 +17,11 @@ namespace mq::detail {
 
 /// Ids of the triangles with all corners finite, ascending.
 std::vector<std::uint32_t> finite_triangles(const Mesh& mesh);
+
+/// Stats of a structure that is a list of `prim_count` triangle ids over `mesh` (naive, bbox) plus `extra_bytes`
+/// of its own: no nodes, bytes = the ids + extra_bytes.
+SceneStats prim_list_stats(Structure structure, const Mesh& mesh, std::size_t prim_count, std::size_t extra_bytes,
+                           double build_seconds);
 
 Hit brute_force_intersect(const Mesh& mesh, std::span<const std::uint32_t> prims, const Ray& ray);
 bool brute_force_occluded(const Mesh& mesh, std::span<const std::uint32_t> prims, const Ray& ray);

@@ -17,14 +17,7 @@ class NaiveScene final : public SceneImpl {
 
   Structure structure() const override { return Structure::naive; }
   SceneStats stats() const override {
-    SceneStats s;
-    s.structure = Structure::naive;
-    s.triangles = mesh().triangle_count();
-    s.referenced_triangles = prims_.size();
-    s.bytes = prims_.size() * sizeof(std::uint32_t);
-    s.bytes_per_triangle = s.triangles ? double(s.bytes) / double(s.triangles) : 0.0;
-    s.build_seconds = build_seconds_;
-    return s;
+    return prim_list_stats(Structure::naive, mesh(), prims_.size(), 0, build_seconds_);
   }
 
   Hit intersect(const Ray& ray) const override { return brute_force_intersect(mesh(), prims_, ray); }
