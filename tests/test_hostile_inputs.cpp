@@ -4,8 +4,10 @@
 #include <sys/mman.h>
 
 #include <cmath>
+#include <cstring>
 #include <limits>
 
+#include "io/tree_format.hpp"
 #include "support/scenes.hpp"
 #include "support/structures.hpp"
 
@@ -87,4 +89,31 @@ TEST_CASE("hostile: more than 2^32-1 triangles are rejected, not wrapped") {
   const std::span<const std::uint32_t> indices(static_cast<const std::uint32_t*>(p), count);
   CHECK_THROWS_WITH_AS((void)Mesh::borrow(nullptr, positions, indices), doctest::Contains("2^32-1"), Error);
   munmap(p, count * sizeof(std::uint32_t));
+}
+
+TEST_CASE("hostile: tree-file section counts larger than the file are rejected before allocating") {
+  // Each section's count set to 2^40 .. 2^64-1 elements (terabytes, or a byte size that overflows 64 bits), with
+  // the header checksum made valid again: an allocation sized by such a count would throw std::bad_alloc (or take
+  // the machine down) instead of the loader's mq::Error.
+  namespace tf = mq::detail::tree_file;
+  for (const auto& config : test::all_structures()) {
+    if (config.options.structure != Structure::bvh && config.options.structure != Structure::kdtree) continue;
+    CAPTURE(config.name);
+    const std::vector<std::byte> good = serialize_scene(Scene::build(test::random_soup(3, 200), config.options));
+    tf::FileHeader header;
+    REQUIRE(good.size() > sizeof(header));
+    std::memcpy(&header, good.data(), sizeof(header));
+    for (std::uint32_t i = 0; i < header.section_count && i < tf::max_sections; ++i)
+      for (std::uint64_t count : {std::uint64_t(1) << 40, std::uint64_t(1) << 58, ~std::uint64_t(0) / 3, ~std::uint64_t(0)}) {
+        CAPTURE(i);
+        CAPTURE(count);
+        tf::FileHeader h = header;
+        h.sections[i].count = count;
+        h.header_checksum = 0;
+        h.header_checksum = tf::checksum(&h, sizeof(h));
+        std::vector<std::byte> bytes = good;
+        std::memcpy(bytes.data(), &h, sizeof(h));
+        CHECK_THROWS_AS((void)load_scene_from_memory(bytes, "huge_count.tree"), Error);
+      }
+  }
 }
