@@ -1,5 +1,8 @@
 // Closest-point cases: meshquery against Embree 3's rtcPointQuery (closest-point-on-triangle callback) and CGAL's
 // AABB_tree closest_point_and_primitive, same points; the targets are for one thread.
+// meshquery runs twice: the batch API (closest_points over the span: Morton order, each query seeded with the
+// previous point's winner) and single-point queries (closest_point per point, in the given order, as the
+// references run); the answers are the same, so both ratios are reported.
 // Inside/outside cases: the BVH's hierarchical winding number against the exact O(N) sum (the naive scene's), on
 // the first points of the same set, one thread, answers checked point by point.
 #include <map>
@@ -77,15 +80,20 @@ void check(const std::string& name, const std::string& scene, const std::vector<
   record_check(name + " vs " + ref_name, c.checked, c.mismatches, c.detail);
 }
 
-std::string add_mq_closest(const std::string& scene, mq::Structure structure, int width, int threads) {
-  const std::string name = case_name("closest", scene, "mq." + structure_label(structure, width), threads);
+std::string add_mq_closest(const std::string& scene, mq::Structure structure, int width, int threads,
+                           bool single = false) {
+  const std::string label = "mq." + structure_label(structure, width) + (single ? ".single" : "");
+  const std::string name = case_name("closest", scene, label, threads);
   add_case(name, [=](benchmark::State& st) {
     const auto& pts = query_points(scene);
     const MqScene& ms = mq_scene(scene, structure, width);
     if (!ms.scene) return st.SkipWithError(("meshquery: " + ms.error).c_str());
     std::vector<mq::ClosestPoint> out(pts.size());
     const mq::QueryOptions opt{.threads = threads};
-    auto run = [&] { ms.scene->closest_points(pts, out, mq::inf, opt); };
+    auto run = [&] {
+      if (!single) return ms.scene->closest_points(pts, out, mq::inf, opt);
+      for (std::size_t i = 0; i < pts.size(); ++i) out[i] = ms.scene->closest_point(pts[i]);
+    };
     if (first_time(name)) {
       if (!try_mq(st, run)) return;
       check(name, scene, out);
@@ -182,19 +190,22 @@ void register_closest_cases(const SceneCases& s) {
   const std::string& sc = s.scene;
   const std::string b4 = add_mq_closest(sc, Structure::bvh, 4, 1);
   const std::string b8 = add_mq_closest(sc, Structure::bvh, 8, 1);
+  const std::string b8_single = add_mq_closest(sc, Structure::bvh, 8, 1, true);
   std::string kd;
   if (!s.big) kd = add_mq_closest(sc, Structure::kdtree, 1, 1);
 #if MQB_HAVE_EMBREE
   const std::string e1 = add_embree_closest(sc, 1);
-  add_ratio("closest bvh4 vs rtcPointQuery, " + sc + " t1", b4, e1, 10);
-  add_ratio("closest bvh8 vs rtcPointQuery, " + sc + " t1", b8, e1, 10);
+  add_ratio("closest bvh4 batch vs rtcPointQuery, " + sc + " t1", b4, e1, 10);
+  add_ratio("closest bvh8 batch vs rtcPointQuery, " + sc + " t1", b8, e1, 10);
+  add_ratio("closest bvh8 single-point vs rtcPointQuery, " + sc + " t1", b8_single, e1, 10);
   if (!kd.empty()) add_ratio("closest kdtree vs rtcPointQuery, " + sc + " t1", kd, e1, 0);
 #endif
 #if MQB_HAVE_CGAL
   if (!s.big) {
     const std::string c1 = add_cgal_closest(sc);
-    add_ratio("closest bvh4 vs CGAL AABB_tree, " + sc + " t1", b4, c1, 30);
-    add_ratio("closest bvh8 vs CGAL AABB_tree, " + sc + " t1", b8, c1, 30);
+    add_ratio("closest bvh4 batch vs CGAL AABB_tree, " + sc + " t1", b4, c1, 30);
+    add_ratio("closest bvh8 batch vs CGAL AABB_tree, " + sc + " t1", b8, c1, 30);
+    add_ratio("closest bvh8 single-point vs CGAL AABB_tree, " + sc + " t1", b8_single, c1, 30);
   }
 #endif
   if (!s.big) {
@@ -211,7 +222,7 @@ void register_closest_cases(const SceneCases& s) {
     add_ratio("closest bvh8 " + std::to_string(n) + " threads vs 1, " + sc, bn, b8, 1.9);
 #if MQB_HAVE_EMBREE
     const std::string en = add_embree_closest(sc, n);
-    add_ratio("closest bvh8 vs rtcPointQuery, " + sc + " t" + std::to_string(n), bn, en, 10);
+    add_ratio("closest bvh8 batch vs rtcPointQuery, " + sc + " t" + std::to_string(n), bn, en, 10);
 #endif
   }
 }

@@ -168,6 +168,59 @@ TEST_CASE_TEMPLATE("closest_point: batch equals single queries", T, Width<4>, Wi
   }
 }
 
+// The batch query visits points in Morton order and seeds each query with the previous point's winner: every
+// answer must still be the naive one, point by point, whatever the order, seed, range or thread count.
+TEST_CASE_TEMPLATE("closest_point: batch (Morton order, seeded) equals naive point by point", T, Width<4>, Width<8>) {
+  std::uint64_t seed = 300;
+  for (const test::NamedMesh& nm : test::standard_meshes()) {
+    CAPTURE(nm.name);
+    const Scene naive = build_naive(nm.mesh);
+    const Scene bvh = build_bvh(nm.mesh, T::value);
+    std::vector<Vec3> pts = query_points(nm.mesh, seed++);
+    const std::size_t n = pts.size();
+    for (std::size_t i = 0; i < n; i += 7) pts.push_back(pts[i]);  // repeated points: equal Morton codes
+    pts.push_back({std::numeric_limits<float>::quiet_NaN(), 0, 0});
+    pts.push_back({0, std::numeric_limits<float>::infinity(), 0});
+    Aabb box = test::bounds(nm.mesh);
+    const Vec3 e = box.is_empty() ? Vec3{1, 1, 1} : box.extent();
+    const float size = std::fmax(e.x, std::fmax(e.y, e.z));
+    for (float max_dist : {inf, 0.05f * size, 0.0f}) {
+      CAPTURE(max_dist);
+      std::vector<ClosestPoint> want(pts.size());
+      for (std::size_t i = 0; i < pts.size(); ++i) want[i] = naive.closest_point(pts[i], max_dist);
+      for (int threads : {1, 2}) {
+        CAPTURE(threads);
+        std::vector<ClosestPoint> out(pts.size());
+        bvh.closest_points(pts, out, max_dist, QueryOptions{.threads = threads});
+        for (std::size_t i = 0; i < pts.size(); ++i) {
+          CAPTURE(i);
+          check_same(out[i], want[i]);
+        }
+      }
+    }
+  }
+}
+
+TEST_CASE_TEMPLATE("closest_point: batch over flat, huge and clustered point sets equals naive", T, Width<4>, Width<8>) {
+  const Mesh m = test::random_soup(91, 2000);
+  const Scene s = build_bvh(m, T::value);
+  const Scene naive = build_naive(m);
+  std::vector<std::vector<Vec3>> sets;
+  std::vector<Vec3> flat = test::random_points(92, 400, test::bounds(m));
+  for (Vec3& p : flat) p.z = 0.5f;  // a flat bounding box: one Morton coordinate for all
+  sets.push_back(flat);
+  sets.push_back({{3e38f, -3e38f, 0}, {-3e38f, 3e38f, 1e30f}, {0.5f, 0.5f, 0.5f}, {1e-30f, 0, 0}});  // extent overflows float
+  sets.push_back(std::vector<Vec3>(300, Vec3{0.25f, 0.5f, 0.75f}));                                  // one point, many times
+  for (const auto& pts : sets) {
+    std::vector<ClosestPoint> out(pts.size());
+    s.closest_points(pts, out, inf, QueryOptions{.threads = 1});
+    for (std::size_t i = 0; i < pts.size(); ++i) {
+      CAPTURE(i);
+      check_same(out[i], naive.closest_point(pts[i]));
+    }
+  }
+}
+
 TEST_CASE_TEMPLATE("closest_point: a deep tree equals naive", T, Width<4>, Width<8>) {
   // Small triangles at geometrically growing distances along x: SAH peels them off a few at a time, so the tree is
   // deep and the first descent from a point keeps many siblings on the traversal stack.

@@ -49,6 +49,9 @@ class BvhScene final : public SceneImpl {
   void occluded(std::span<const Ray> rays, std::span<std::uint8_t> out, const QueryOptions& options) const override;
 
   ClosestPoint closest_point(Vec3 p, float max_dist) const override;
+  /// Points in Morton order, each query seeded with the previous one's winner; answers equal closest_point's.
+  void closest_points(std::span<const Vec3> points, std::span<ClosestPoint> out, float max_dist,
+                      const QueryOptions& options) const override;
   void triangles_within(Vec3 p, float radius, std::vector<std::uint32_t>& out) const override;
   /// Hierarchical winding number with a rigorous error bound (query/winding_number_tree.hpp).
   bool contains(Vec3 p) const override;

@@ -8,9 +8,14 @@
 // (Deferring the reference until after the traversal, shrinking the radius with SIMD distances alone, was tried:
 // 4% fewer instructions on armadillo, not worth the extra assumption that the SIMD distance never underestimates.
 // Most reference calls are ties anyway: the ~6 triangles around a closest vertex all have to be decided.)
+// The batch query visits its points in Morton order and starts each query with the previous point's winning
+// triangle as its first candidate (see closest_points below).
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
+#include <vector>
 
+#include "build/executor.hpp"
 #include "bvh/bvh_scene.hpp"
 #include "math/closest_triangle.hpp"
 #include "meshquery/geometry.hpp"
@@ -21,15 +26,19 @@ namespace mq::detail {
 
 namespace {
 
-/// The squared SIMD distances of a block's lanes, and the bit set of its real (non-padding) lanes whose distance
-/// is not above bound2 (NaN lanes included: the reference decides them).
+/// Lower bounds (up to the slack) of the squared distances of a block's lanes, and the bit set of its real
+/// (non-padding) lanes whose bound is not above bound2 (NaN lanes included: the reference decides them). Two
+/// filters: the triangles' bounding boxes, and when some lane passes, the SIMD triangle distance (d2 = the larger).
 template <int W>
 std::uint32_t candidate_lanes(const TriangleBlock<W>& blk, Vec3 p, float bound2, float (&d2)[W]) {
-  const simd::vfloat<W> d = point_triangle_distance2<W>(blk, p);
-  simd::store<W>(d2, d);
+  using V = simd::vfloat<W>;
   const simd::vint<W> prims = simd::load_int<W>(blk.prim);
-  const std::uint32_t padding = simd::movemask<W>(simd::as_fmask<W>(prims == simd::vint<W>(-1)));
-  return ~(simd::movemask<W>(d > simd::vfloat<W>(bound2)) | padding) & ((1u << W) - 1u);
+  const std::uint32_t real = ~simd::movemask<W>(simd::as_fmask<W>(prims == simd::vint<W>(-1))) & ((1u << W) - 1u);
+  const V box = point_triangle_box_distance2<W>(blk, p);
+  if ((~simd::movemask<W>(box > V(bound2)) & real) == 0) return 0;
+  const V d = simd::max<W>(point_triangle_distance2<W>(blk, p), box);
+  simd::store<W>(d2, d);
+  return ~simd::movemask<W>(d > V(bound2)) & real;
 }
 
 /// The lane of `bits` (not empty) with the smallest d2 (the first such; the first lane of bits when NaNs hide it).
@@ -47,13 +56,21 @@ Triangle lane_triangle(const TriangleBlock<W>& blk, int i) {
           {blk.v2_x[i], blk.v2_y[i], blk.v2_z[i]}};
 }
 
+/// A block lane: where a query's winning triangle lives, so the next query of a batch can start from it.
+template <int W>
+struct LaneRef {
+  const TriangleBlock<W>* block = nullptr;
+  int lane = 0;
+};
+
 /// The running answer: the reference result of the best lane so far, with the naive scene's rule.
+template <int W>
 struct Best {
   TrianglePointD r;  // dist2 = +inf
   std::uint32_t prim = invalid_prim;
+  LaneRef<W> at;
 
   /// Decides lane i of blk with the reference; true when it became the best.
-  template <int W>
   bool offer(const TriangleBlock<W>& blk, int i, const DVec3& pd) {
     const Triangle t = lane_triangle(blk, i);
     if (!is_usable(t.v0) || !is_usable(t.v1) || !is_usable(t.v2)) return false;
@@ -61,6 +78,7 @@ struct Best {
     if (q.dist2 < r.dist2 || (q.dist2 == r.dist2 && blk.prim[i] < prim)) {
       r = q;
       prim = blk.prim[i];
+      at = {&blk, i};
       return true;
     }
     return false;
@@ -71,10 +89,14 @@ struct Best {
 
 /// Nearest-first traversal; the reference decides every lane that may beat the current best. Exact as long as the
 /// SIMD distance never exceeds the reference by more than `slack` (see closest_slack).
+/// `seed` (optional) is any real lane, decided first: its reference distance bounds the search from the start.
+/// The rule is order-independent and every lane that could beat or tie the seed is still visited, so the answer
+/// is the same with any seed or none. Writes the winning lane to `winner` (block null when nothing was found).
 template <int W>
-ClosestPoint closest_eager(const BvhArrays<W>& a, Vec3 p, float max_dist, float slack) {
+ClosestPoint closest_eager(const BvhArrays<W>& a, Vec3 p, float max_dist, float slack, LaneRef<W> seed,
+                           LaneRef<W>& winner) {
   const DVec3 pd(p);
-  Best best;
+  Best<W> best;
   float bound = max_dist + slack;
   float bound2 = bound * bound;
   auto decide = [&](const TriangleBlock<W>& blk, int i) {
@@ -83,6 +105,7 @@ ClosestPoint closest_eager(const BvhArrays<W>& a, Vec3 p, float max_dist, float 
       bound2 = bound * bound;
     }
   };
+  if (seed.block != nullptr) decide(*seed.block, seed.lane);
   traverse_nearest<W>(a.nodes, a.blocks, p, bound2, [&](const TriangleBlock<W>& blk) {
     alignas(64) float d2[W];
     std::uint32_t bits = candidate_lanes(blk, p, bound2, d2);
@@ -99,7 +122,42 @@ ClosestPoint closest_eager(const BvhArrays<W>& a, Vec3 p, float max_dist, float 
       if (!(d2[i] > bound2)) decide(blk, i);  // else overtaken by a lane of this block
     }
   });
+  winner = best.at;
   return best.result(max_dist);
+}
+
+/// 30-bit Morton code of p (10 bits per axis) in the box lo + [0, 1 / inv_extent] (in double: no overflow for
+/// any finite input; points outside the box, or NaN offsets of a degenerate box, clamp).
+inline std::uint32_t morton_code(Vec3 p, const DVec3& lo, const DVec3& inv_extent) {
+  auto spread = [](double t) {
+    std::uint32_t x = t > 0.0 ? std::uint32_t(std::min(t, 1.0) * 1023.0) : 0u;
+    x = (x | (x << 16)) & 0x030000FFu;
+    x = (x | (x << 8)) & 0x0300F00Fu;
+    x = (x | (x << 4)) & 0x030C30C3u;
+    return (x | (x << 2)) & 0x09249249u;
+  };
+  return spread((p.x - lo.x) * inv_extent.x) | spread((p.y - lo.y) * inv_extent.y) << 1 |
+         spread((p.z - lo.z) * inv_extent.z) << 2;
+}
+
+/// Indices of the finite points, sorted along a Morton curve over their bounding box (ties by index).
+std::vector<std::uint32_t> morton_order(std::span<const Vec3> points) {
+  Aabb box;
+  for (Vec3 p : points)
+    if (is_finite(p)) box.grow(p);
+  std::vector<std::uint64_t> keys;
+  keys.reserve(points.size());
+  if (!box.is_empty()) {
+    const DVec3 lo(box.lo), hi(box.hi);
+    auto inv = [](double extent) { return extent > 0.0 ? 1.0 / extent : 0.0; };  // a flat box: one code per axis
+    const DVec3 inv_extent{inv(hi.x - lo.x), inv(hi.y - lo.y), inv(hi.z - lo.z)};
+    for (std::size_t i = 0; i < points.size(); ++i)
+      if (is_finite(points[i])) keys.push_back(std::uint64_t(morton_code(points[i], lo, inv_extent)) << 32 | i);
+  }
+  std::sort(keys.begin(), keys.end());
+  std::vector<std::uint32_t> order(keys.size());
+  for (std::size_t k = 0; k < keys.size(); ++k) order[k] = std::uint32_t(keys[k]);
+  return order;
 }
 
 }  // namespace
@@ -108,7 +166,29 @@ template <int W>
 ClosestPoint BvhScene<W>::closest_point(Vec3 p, float max_dist) const {
   // Nothing to find: no finite triangle, a non-finite point, or a NaN / negative range.
   if (arrays_.nodes.empty() || !is_finite(p) || !(max_dist >= 0.0f)) return ClosestPoint{};
-  return closest_eager(arrays_, p, max_dist, closest_slack(arrays_.nodes[0], p));
+  LaneRef<W> winner;
+  return closest_eager(arrays_, p, max_dist, closest_slack(arrays_.nodes[0], p), LaneRef<W>{}, winner);
+}
+
+// Spatially coherent batch: consecutive points along a Morton curve are close, so the previous point's winning
+// triangle is near the current answer (a tight first bound: fewer blocks and reference calls) and the nodes and
+// blocks it touches are still in cache. The answers are the single query's, bitwise (see closest_eager).
+template <int W>
+void BvhScene<W>::closest_points(std::span<const Vec3> points, std::span<ClosestPoint> out, float max_dist,
+                                 const QueryOptions& options) const {
+  if (arrays_.nodes.empty() || !(max_dist >= 0.0f) || points.size() > UINT32_MAX)
+    return SceneImpl::closest_points(points, out, max_dist, options);
+  std::fill(out.begin(), out.end(), ClosestPoint{});  // non-finite points stay "not found"
+  with_threads(options.threads, [&] {
+    const std::vector<std::uint32_t> order = morton_order(points);
+    parallel_for(order.size(), 256, [&](std::size_t begin, std::size_t end) {
+      LaneRef<W> seed;
+      for (std::size_t k = begin; k < end; ++k) {
+        const Vec3 p = points[order[k]];
+        out[order[k]] = closest_eager(arrays_, p, max_dist, closest_slack(arrays_.nodes[0], p), seed, seed);
+      }
+    });
+  });
 }
 
 template <int W>
@@ -129,6 +209,10 @@ void BvhScene<W>::triangles_within(Vec3 p, float radius, std::vector<std::uint32
 
 template ClosestPoint BvhScene<4>::closest_point(Vec3, float) const;
 template ClosestPoint BvhScene<8>::closest_point(Vec3, float) const;
+template void BvhScene<4>::closest_points(std::span<const Vec3>, std::span<ClosestPoint>, float,
+                                          const QueryOptions&) const;
+template void BvhScene<8>::closest_points(std::span<const Vec3>, std::span<ClosestPoint>, float,
+                                          const QueryOptions&) const;
 template void BvhScene<4>::triangles_within(Vec3, float, std::vector<std::uint32_t>&) const;
 template void BvhScene<8>::triangles_within(Vec3, float, std::vector<std::uint32_t>&) const;
 

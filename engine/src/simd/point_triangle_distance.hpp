@@ -47,6 +47,24 @@ inline simd::vfloat<W> inverse_power_of_two(const simd::vfloat<W>& m) {
 }
 }  // namespace lanes
 
+/// Lane i: squared distance from p to the bounding box of triangle i, the cheap first filter of a block (a fifth
+/// of the work of point_triangle_distance2; armadillo, uniform points: it alone rejects 9 of the 22.5 blocks a
+/// query reaches). The box is exact (min and max of the corners), so this rounds like the traversal's node test.
+template <int W>
+inline simd::vfloat<W> point_triangle_box_distance2(const TriangleBlock<W>& b, Vec3 p) {
+  using V = simd::vfloat<W>;
+  using simd::load;
+  using simd::max;
+  using simd::min;
+  auto gap2 = [](const V& q, const V& a, const V& b, const V& c) {
+    const V g = max<W>(max<W>(min<W>(min<W>(a, b), c) - q, q - max<W>(max<W>(a, b), c)), V(0.0f));
+    return g * g;
+  };
+  return gap2(V(p.x), load<W>(b.v0_x), load<W>(b.v1_x), load<W>(b.v2_x)) +
+         gap2(V(p.y), load<W>(b.v0_y), load<W>(b.v1_y), load<W>(b.v2_y)) +
+         gap2(V(p.z), load<W>(b.v0_z), load<W>(b.v1_z), load<W>(b.v2_z));
+}
+
 /// Lane i: squared distance from p to triangle i of the block (padding lanes: their copied lane-0 triangle).
 template <int W>
 inline simd::vfloat<W> point_triangle_distance2(const TriangleBlock<W>& b, Vec3 p) {
