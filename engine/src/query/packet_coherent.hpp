@@ -10,9 +10,9 @@
 //   reaches its bound: for a dropped ray every hit in the subtree lies strictly beyond its closest hit so far,
 //   since the bound is below the ray's own widened entry distance.
 // - Leaves reached by enough rays sharing an axis permutation are tested triangle by triangle against all of them
-//   at once (packet_leaf.hpp), the others ray by ray with the single-ray block test; subtrees with very few rays left are finished with the
-//   single-ray kernel. Each path is bitwise the single-ray answer, and the tie rule (smaller t, then smaller prim)
-//   makes the result independent of the visiting order.
+//   at once, the others ray by ray with the single-ray block test (packet_leaf.hpp); subtrees with very few rays
+//   left are finished with the single-ray kernel. Each path is bitwise the single-ray answer, and the tie rule
+//   (smaller t, then smaller prim) makes the result independent of the visiting order.
 #include <cstdint>
 #include <span>
 
@@ -151,42 +151,8 @@ bool trace_coherent(const BvhArrays<W>& bvh, std::span<const Ray> rays, PacketRa
     } else {
       // Leaf: all its rays against each triangle at once when enough of them reach it, else ray by ray.
       const std::uint32_t first = ChildRef::first_block(cur), count = ChildRef::block_count(cur);
-      std::uint32_t changed = 0, per_ray = active;
-      if (popcount(active) >= packet_leaf_min_rays<P>) {
-        if (!tr_ready) {
-          make_packet_triangle_rays<P>(pk, packet, tr);
-          tr_ready = true;
-        }
-        const std::uint32_t together = active & tr.rays;
-        if (popcount(together) >= packet_leaf_min_rays<P>) {
-          alignas(64) float tf[P];
-          for (int c = 0; c < C; ++c) store<L>(tf + c * L, pk.tfar[c]);
-          changed = intersect_leaf_packet<W, P, AnyHit>(blocks, first, count, tr, tri_of, together, tf, hits);
-          per_ray = active & ~together;
-        }
-      }
-      {
-        for (std::uint32_t m = per_ray; m; m = clear_first(m)) {
-          const int i = first_bit(m);
-          const WatertightRay& w = tri_of(i);
-          const WatertightRayV<W> wv(w);
-          Hit& best = hits[i];
-          const Hit before = best;
-          for (std::uint32_t b = first; b < first + count; ++b) {
-            const BlockHits<W> h =
-                intersect_block<W, AnyHit>(wv, blocks[b], AnyHit ? w.tmax : std::min(w.tmax, best.t));
-            if (h.mask == 0) continue;
-            if constexpr (AnyHit) {
-              best.prim = blocks[b].prim[first_bit(h.mask)];
-              break;
-            } else {
-              single_detail::merge_block_hits<W>(h, blocks[b], best);
-            }
-          }
-          if (best.prim != before.prim || best.t != before.t) changed |= 1u << i;
-        }
-      }
-      hit_changed(changed);
+      hit_changed(
+          intersect_leaf_rays<W, P, AnyHit>(blocks, first, count, pk, packet, tr, tr_ready, tri_of, active, hits));
       if (AnyHit && done == packet) return true;
     }
     // Pop the next entry that some ray may still need.

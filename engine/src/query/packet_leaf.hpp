@@ -14,6 +14,7 @@
 
 #include "bvh/triangle_block.hpp"
 #include "math/watertight.hpp"
+#include "query/ray_single.hpp"
 #include "query/watertight_simd.hpp"
 #include "simd/vfloat.hpp"
 
@@ -31,6 +32,12 @@ struct PacketTriangleRays {
   int kx = 0, ky = 1, kz = 2;
   std::uint32_t rays = 0;  ///< the rays set up here: all share (kx, ky, kz)
 };
+
+/// A leaf reached by at least this many rays sharing an axis permutation is tested triangle by triangle against
+/// all of them at once, the others ray by ray. One triangle costs about what one ray's block of W triangles costs,
+/// per vector of rays.
+template <int P>
+inline constexpr int packet_leaf_min_rays = 6 * PacketTriangleRays<P>::C;
 
 /// Fills `out` with the watertight setups (make_valid_watertight_ray, lane by lane and bitwise) of the rays in
 /// `candidates` (not empty) that share the axis permutation of the first one, SIMD over the rays. `pk` is the
@@ -154,6 +161,61 @@ std::uint32_t intersect_leaf_packet(const TriangleBlock<W>* blocks, std::uint32_
     }
   }
   return changed;
+}
+
+/// The per-ray leaf path: each ray of `rays` against the blocks [first, first + count) with the single-ray block
+/// test, merging into hits[i] by the tie rule (bitwise the single-ray kernel's leaf). tri_of(i) gives ray i's
+/// WatertightRay. AnyHit: a ray stops at its first hit (hits[i].prim set). Returns the rays whose hit changed.
+template <int W, bool AnyHit, class TriOf>
+std::uint32_t intersect_leaf_per_ray(const TriangleBlock<W>* blocks, std::uint32_t first, std::uint32_t count,
+                                     TriOf&& tri_of, std::uint32_t rays, Hit* hits) {
+  std::uint32_t changed = 0;
+  for (std::uint32_t m = rays; m; m = simd::clear_first(m)) {
+    const int i = simd::first_bit(m);
+    const WatertightRay& w = tri_of(i);
+    const WatertightRayV<W> wv(w);
+    Hit& best = hits[i];
+    const Hit before = best;
+    for (std::uint32_t b = first; b < first + count; ++b) {
+      const BlockHits<W> h = intersect_block<W, AnyHit>(wv, blocks[b], AnyHit ? w.tmax : std::min(w.tmax, best.t));
+      if (h.mask == 0) continue;
+      if constexpr (AnyHit) {
+        best.prim = blocks[b].prim[simd::first_bit(h.mask)];
+        break;
+      } else {
+        single_detail::merge_block_hits<W>(h, blocks[b], best);
+      }
+    }
+    if (best.prim != before.prim || best.t != before.t) changed |= 1u << i;
+  }
+  return changed;
+}
+
+/// The leaf work of both packet traversals: the rays of `active` sharing the permutation of `tr` go through
+/// intersect_leaf_packet when at least packet_leaf_min_rays<P> of them reach the leaf, the others through
+/// intersect_leaf_per_ray. `tr` is made from `pk` for the rays `packet` on first use (`tr_ready`). pk.tfar holds
+/// each ray's current upper bound and is not changed here. Returns the rays whose hit changed: the caller updates
+/// their bounds from `hits`.
+template <int W, int P, bool AnyHit, class Packet, class TriOf>
+std::uint32_t intersect_leaf_rays(const TriangleBlock<W>* blocks, std::uint32_t first, std::uint32_t count,
+                                  const Packet& pk, std::uint32_t packet, PacketTriangleRays<P>& tr, bool& tr_ready,
+                                  TriOf&& tri_of, std::uint32_t active, Hit* hits) {
+  constexpr int L = Packet::L;
+  std::uint32_t changed = 0, per_ray = active;
+  if (simd::popcount(active) >= packet_leaf_min_rays<P>) {
+    if (!tr_ready) {
+      make_packet_triangle_rays<P>(pk, packet, tr);
+      tr_ready = true;
+    }
+    const std::uint32_t together = active & tr.rays;
+    if (simd::popcount(together) >= packet_leaf_min_rays<P>) {
+      alignas(64) float tf[P];
+      for (int c = 0; c < Packet::C; ++c) simd::store<L>(tf + c * L, pk.tfar[c]);
+      changed = intersect_leaf_packet<W, P, AnyHit>(blocks, first, count, tr, tri_of, together, tf, hits);
+      per_ray = active & ~together;
+    }
+  }
+  return changed | intersect_leaf_per_ray<W, AnyHit>(blocks, first, count, tri_of, per_ray, hits);
 }
 
 }  // namespace mq::detail::packet_detail

@@ -14,12 +14,6 @@
 
 namespace mq::detail {
 
-/// A leaf reached by at least this many rays sharing an axis permutation is tested triangle by triangle against
-/// all of them at once (packet_leaf.hpp), the others ray by ray. One triangle costs about what one ray's block of
-/// W triangles costs, per vector of rays.
-template <int P>
-inline constexpr int packet_leaf_min_rays = 6 * packet_detail::PacketTriangleRays<P>::C;
-
 namespace packet_detail {
 
 /// The rays of one packet, SoA: L rays per vector, C vectors. Lanes not in the packet hold whatever their inputs

@@ -220,45 +220,9 @@ bool trace_packet(const BvhArrays<W>& bvh, std::span<const Ray> rays, Hit* hits)
     } else {
       // Leaf: per active ray, the single-ray block test (bitwise the single-ray answer).
       const std::uint32_t first = ChildRef::first_block(cur), count = ChildRef::block_count(cur);
-      std::uint32_t per_ray = active;
-      if (popcount(active) >= packet_leaf_min_rays<P>) {
-        if (!together_ready) {
-          make_packet_triangle_rays<P>(pk, packet, together_rays);
-          together_ready = true;
-        }
-        const std::uint32_t together = active & together_rays.rays;
-        if (popcount(together) >= packet_leaf_min_rays<P>) {
-          alignas(64) float tf[P];
-          for (int c = 0; c < PacketRays<P>::C; ++c) store<L>(tf + c * L, pk.tfar[c]);
-          const std::uint32_t changed =
-              intersect_leaf_packet<W, P, AnyHit>(blocks, first, count, together_rays, tri_of, together, tf, hits);
-          if constexpr (AnyHit) {
-            for (std::uint32_t m = changed; m; m = clear_first(m)) tf[first_bit(m)] = -1.0f;
-            done |= changed;
-          }
-          for (int c = 0; c < PacketRays<P>::C; ++c) pk.tfar[c] = load<L>(tf + c * L);
-          tfar_changed = tfar_changed || changed != 0;
-          per_ray = active & ~together;
-        }
-      }
-      for (std::uint32_t m = per_ray; m; m = clear_first(m)) {
-        const int i = first_bit(m);
-        const WatertightRay& w = tri_of(i);
-        const WatertightRayV<W> wv(w);
-        Hit& best = hits[i];
-        const Hit before = best;
-        for (std::uint32_t b = first; b < first + count; ++b) {
-          const BlockHits<W> h = intersect_block<W, AnyHit>(wv, blocks[b], AnyHit ? w.tmax : std::min(w.tmax, best.t));
-          if (h.mask == 0) continue;
-          if constexpr (AnyHit) {
-            best.prim = blocks[b].prim[first_bit(h.mask)];
-            break;
-          } else {
-            single_detail::merge_block_hits<W>(h, blocks[b], best);
-          }
-        }
-        if (best.prim != before.prim || best.t != before.t) hit_changed(i);
-      }
+      const std::uint32_t changed = intersect_leaf_rays<W, P, AnyHit>(blocks, first, count, pk, packet, together_rays,
+                                                                     together_ready, tri_of, active, hits);
+      for (std::uint32_t m = changed; m; m = clear_first(m)) hit_changed(first_bit(m));
     }
     // Pop the next entry that still has rays whose current hit may lie beyond its entry distance.
     for (;;) {
