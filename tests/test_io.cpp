@@ -179,7 +179,7 @@ TEST_CASE_TEMPLATE("io: save -> load is bitwise identical (mmap, memory, bytes)"
     CHECK(same_bytes(loaded.mesh().indices(), mesh.indices()));
     CHECK(same_bytes(arrays_of<W>(loaded).nodes, arrays_of<W>(original).nodes));
     CHECK(same_bytes(arrays_of<W>(loaded).blocks, arrays_of<W>(original).blocks));
-    CHECK(arrays_of<W>(loaded).build_seconds == 0.25);
+    CHECK(arrays_of<W>(loaded).build_seconds == 0.0);  // not recorded: the same tree gives the same bytes
     CHECK(mq::serialize_scene(loaded) == mq::serialize_scene(original));
   }
   const mq::TreeFileInfo info = mq::read_tree_info(path.string());
@@ -293,6 +293,18 @@ TEST_CASE("io: structurally invalid trees with valid checksums are rejected") {
     c.v1_x[2] = a.v1_x[1], c.v1_y[2] = a.v1_y[1], c.v1_z[2] = a.v1_z[1];
     c.v2_x[2] = a.v2_x[1], c.v2_y[2] = a.v2_y[1], c.v2_z[2] = a.v2_z[1];
   }, "block 5 lane 2: prim 1 stored twice");
+  {  // the same prim twice in one block, corners and all (the lane it replaced goes missing, so the counts agree)
+    Bytes b = full;
+    Block& a = blocks(b)[2];
+    a.prim[1] = a.prim[0];
+    a.v0_x[1] = a.v0_x[0], a.v0_y[1] = a.v0_y[0], a.v0_z[1] = a.v0_z[0];
+    a.v1_x[1] = a.v1_x[0], a.v1_y[1] = a.v1_y[0], a.v1_z[1] = a.v1_z[0];
+    a.v2_x[1] = a.v2_x[0], a.v2_y[1] = a.v2_y[0], a.v2_z[1] = a.v2_z[0];
+    reseal(b);
+    const std::string expect = "block 2 lane 1: prim " + std::to_string(a.prim[0]) + " stored twice";
+    const std::string e = load_error(b);
+    CHECK_MESSAGE(e.find(expect) != std::string::npos, "expected '" << expect << "', got '" << e << "'");
+  }
   damaged([&](Bytes& b) { blocks(b)[3].prim[0] = mq::invalid_prim; }, "prim 12 is missing from the leaves");
   damaged([&](Bytes& b) {  // a non-finite triangle stored, its NaN corner identical in the mesh and the block
     section<mq::Vec3>(b, tf::SectionKind::positions)[0].x = std::nanf("");

@@ -73,6 +73,18 @@ TEST_CASE("io: every structure round-trips through a tree file and answers ident
   }
 }
 
+TEST_CASE("io: the same tree built on 1 and 2 threads gives the same file bytes") {
+  // Nothing run-dependent (thread count, build time) is recorded, so a file hash can check a build's determinism.
+  const mq::Mesh mesh = mq::test::random_soup(12, 20000);
+  for (const mq::test::StructureConfig& config : mq::test::all_structures()) {
+    mq::BuildOptions one = config.options, two = config.options;
+    one.threads = 1;
+    two.threads = 2;
+    const mq::Scene a = mq::Scene::build(mesh, one), b = mq::Scene::build(mesh, two);
+    CHECK_MESSAGE(mq::serialize_scene(a) == mq::serialize_scene(b), config.name);
+  }
+}
+
 TEST_CASE("io: built trees truncated at every byte offset are rejected (bvh8, kdtree)") {
   const mq::Mesh mesh = mq::test::sphere(4, 6);
   for (mq::Structure s : {mq::Structure::bvh, mq::Structure::kdtree}) {
@@ -97,6 +109,18 @@ TEST_CASE("io: a KD-tree file with a root box that misses a triangle is rejected
   h.header_checksum = tf::checksum(&h, sizeof(h));
   std::memcpy(b.data(), &h, sizeof(h));
   CHECK_THROWS_WITH_AS((void)mq::load_scene_from_memory(b), doctest::Contains("root box"), mq::Error);
+}
+
+TEST_CASE("io: small trees load identically by mmap and into memory (huge-page and plain buffers)") {
+  // Below, at and above AlignedBuffer::huge_threshold (256 KiB): plain and huge-page memory buffers.
+  for (std::size_t tris : {std::size_t{300}, std::size_t{2500}, std::size_t{6000}}) {
+    const std::vector<std::byte> bytes =
+        mq::serialize_scene(mq::Scene::build(mq::test::random_soup(13, tris), mq::BuildOptions{.width = 8}));
+    const fs::path path = scratch("small.tree");
+    mq::save_scene(mq::load_scene_from_memory(bytes), path.string());
+    for (mq::LoadMode mode : {mq::LoadMode::mmap, mq::LoadMode::memory})
+      for (int threads : {1, 2}) CHECK(mq::serialize_scene(mq::load_scene(path.string(), mode, threads)) == bytes);
+  }
 }
 
 TEST_CASE("io: a multi-megabyte tree loads identically by mmap and into memory, on 1 and 2 threads") {

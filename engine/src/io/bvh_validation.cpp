@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <atomic>
+#include <bit>
 #include <cstdint>
 #include <cstring>
 #include <limits>
@@ -13,12 +14,13 @@
 #include "meshquery/types.hpp"
 #include "simd/vfloat.hpp"
 
-// validate_bvh in two passes plus a count, with bit sets and one box per block as scratch (uninitialised, on huge
-// pages: fresh small scratch pages can cost more than the checks they serve). Pass 1 streams the blocks in array
-// order, compares each stored triangle with the mesh and records each block's bounds; pass 2 walks the tree
-// depth-first over those bounds. Fast paths accumulate failures without branching per lane; a failing block is
-// re-checked lane by lane, which names the first bad lane. In parallel, pass 1 runs in chunks on every thread
-// (atomic bit set); a failure there is re-run in order for its message.
+// validate_bvh on one thread: one depth-first walk of the tree that checks each leaf's blocks when it reaches them
+// (each stored triangle against the mesh, then the block's bounds against the lane boxes above it), plus a count of
+// the mesh's finite triangles; bit sets are the only scratch (fresh scratch pages cost more than the checks they
+// serve). On more threads: the blocks in array order in chunks on every thread (atomic bit set), recording each
+// block's bounds in a scratch array (on huge pages), then the same walk over the recorded bounds; a block failure
+// there is re-run on one thread for its message. Fast paths accumulate failures without branching per lane; a
+// failing block is re-checked lane by lane, which names the first bad lane.
 
 namespace mq::detail {
 namespace {
@@ -79,46 +81,57 @@ std::string at(std::size_t node, int lane) {
   return "node " + std::to_string(node) + " lane " + std::to_string(lane);
 }
 
-// Pass 1, over the blocks in array order: every lane is padding or a distinct, in-range prim whose stored corners
-// are bitwise the mesh's and usable. Batches of blocks are gathered in two rounds of independent loads (the
-// index triples, then the corners), so the cache misses into the mesh overlap instead of forming a chain per lane.
+// The block check: every lane is padding or a distinct, in-range prim whose stored corners are bitwise the mesh's
+// and usable. Each block's index triples and then its corners are gathered in two rounds of independent loads,
+// prefetched several blocks ahead, so the cache misses into the mesh overlap instead of forming a chain per lane.
 template <int W>
 class BlockCheck {
  public:
-  /// Writes each good block's bounds to boxes[b] (blocks.size() entries).
-  BlockCheck(const Mesh& mesh, std::span<const TriangleBlock<W>> blocks, BlockBox* boxes, const Walk& walk,
-             bool concurrent)
+  /// `boxes` (blocks.size() entries) receives each good block's bounds from run_range; check_one needs none.
+  BlockCheck(const Mesh& mesh, std::span<const TriangleBlock<W>> blocks, const Walk& walk, bool concurrent,
+             BlockBox* boxes = nullptr)
       : mesh_(mesh), blocks_(blocks), boxes_(boxes), walk_(walk), prim_seen_(mesh.triangle_count(), concurrent),
         gathers_fit_(gathers_fit()) {}
 
-  /// Checks every block in order; returns the number of stored (non-padding) lanes. Throws on the first bad lane.
-  /// `before_blocks` as for validate_bvh.
-  std::size_t run(const std::function<void(std::size_t)>& before_blocks = {}) {
-    return run_range(0, blocks_.size(), true, before_blocks);
+  /// Checks block b (in whatever order the tree walk reaches the blocks) and returns its bounds; throws on its
+  /// first bad lane. Prefetches the blocks that follow b in the array, as the pass over a range does: the builder
+  /// lays the blocks out in (nearly) the walk's order. `before_blocks` as for validate_bvh, called so that every
+  /// block read here (b and the prefetch lead) is covered.
+  BlockBox check_one(std::size_t b, const std::function<void(std::size_t)>& before_blocks) {
+    const std::size_t n = blocks_.size();
+    const std::size_t need = std::min(n, b + index_lead + 1);
+    if (before_blocks && need > announced_) {
+      announced_ = std::min(n, need + 2 * hook_chunk);
+      before_blocks(announced_);
+    }
+    if (b + block_lead < n) prefetch_block(blocks_[b + block_lead]);
+    if (b + index_lead < n) prefetch_indices(blocks_[b + index_lead]);
+    if (b + corner_lead < n) prefetch_corners(blocks_[b + corner_lead]);
+    BlockBox box;
+    bool marking = false;
+    if (!check_block_fast(blocks_[b], marking, stored_, box)) check_block_slow(b, marking);  // throws
+    return box;
   }
 
-  /// Checks blocks [begin, end) (concurrently with other ranges when constructed `concurrent`); returns the
-  /// stored lanes, or SIZE_MAX when some lane is bad (no message: run() on a fresh BlockCheck names it).
-  std::size_t run_range(std::size_t begin, std::size_t end, bool report,
-                        const std::function<void(std::size_t)>& before_blocks = {}) {
+  /// Stored (non-padding) lanes of the blocks check_one accepted.
+  std::size_t stored() const { return stored_; }
+
+  /// Checks blocks [begin, end) (concurrently with other ranges when constructed `concurrent`) and records their
+  /// bounds in boxes[b]; returns the stored lanes, or SIZE_MAX when some lane is bad (no message: the one-thread
+  /// validation names it).
+  std::size_t run_range(std::size_t begin, std::size_t end) {
     std::size_t stored = 0;
-    // The caller's hook sees chunks of blocks (plus the prefetch lead) just before they are first read.
-    constexpr std::size_t hook_chunk = 256;
-    if (before_blocks) before_blocks(std::min(end, begin + hook_chunk + index_lead));
-    // Software pipeline: the index triples of block b + index_lead and the corners of block b + corner_lead are
-    // prefetched while block b is checked, so the cache misses of many blocks overlap (one block alone is a
-    // chain of two dependent misses per lane, which kept the pass latency-bound).
+    // Software pipeline: block b + block_lead, the index triples of block b + index_lead and the corners of block
+    // b + corner_lead are prefetched while block b is checked, so the cache misses of many blocks overlap (one
+    // block alone is a chain of dependent misses: its prim ids, their triples, their corners).
     for (std::size_t b = begin; b < std::min(end, begin + index_lead); ++b) prefetch_indices(blocks_[b]);
     for (std::size_t b = begin; b < std::min(end, begin + corner_lead); ++b) prefetch_corners(blocks_[b]);
     for (std::size_t b = begin; b < end; ++b) {
-      if (before_blocks && (b - begin) % hook_chunk == 0) before_blocks(std::min(end, b + 2 * hook_chunk + index_lead));
+      if (b + block_lead < end) prefetch_block(blocks_[b + block_lead]);
       if (b + index_lead < end) prefetch_indices(blocks_[b + index_lead]);
       if (b + corner_lead < end) prefetch_corners(blocks_[b + corner_lead]);
       bool marking = false;
-      if (!check_block_fast(blocks_[b], marking, stored, boxes_[b])) {
-        if (!report) return SIZE_MAX;
-        check_block_slow(b, marking);  // throws
-      }
+      if (!check_block_fast(blocks_[b], marking, stored, boxes_[b])) return SIZE_MAX;
     }
     return stored;
   }
@@ -126,9 +139,17 @@ class BlockCheck {
   const BitSet& prims_seen() const { return prim_seen_; }
 
  private:
-  // How many blocks ahead the index triples and the corners are prefetched (the corners' addresses come from
-  // the triples, which must have arrived by then).
-  static constexpr std::size_t index_lead = 16, corner_lead = 8;
+  // How many blocks ahead the blocks themselves, their index triples and their corners are prefetched (each
+  // stage's addresses come from the stage before, which must have arrived by then: without the block stage, reading
+  // a block's prim ids to prefetch its triples was itself a cache miss that stalled the pipeline).
+  static constexpr std::size_t block_lead = 32, index_lead = 16, corner_lead = 8;
+  // Blocks per call of the caller's before_blocks hook.
+  static constexpr std::size_t hook_chunk = 256;
+
+  static void prefetch_block(const TriangleBlock<W>& blk) {
+    const auto* bytes = reinterpret_cast<const char*>(&blk);
+    for (std::size_t line = 0; line < sizeof(blk); line += 64) __builtin_prefetch(bytes + line);
+  }
 
   // Prefetch hints only: out-of-range prims are skipped here and rejected by the check itself.
   void prefetch_indices(const TriangleBlock<W>& blk) const {
@@ -202,15 +223,27 @@ class BlockCheck {
     compare(blk.v0_x, mesh_bits[0]), compare(blk.v0_y, mesh_bits[1]), compare(blk.v0_z, mesh_bits[2]);
     compare(blk.v1_x, mesh_bits[3]), compare(blk.v1_y, mesh_bits[4]), compare(blk.v1_z, mesh_bits[5]);
     compare(blk.v2_x, mesh_bits[6]), compare(blk.v2_y, mesh_bits[7]), compare(blk.v2_z, mesh_bits[8]);
-    for (int k = 0; k < W; ++k) bad |= static_cast<std::uint32_t>(prim_seen_.test(tri[k])) & used[k];
     if (bad != 0) return false;
-    marking = true;
+    return mark_prims(blk.prim, marking, stored_lanes) && (box = bounds_of(blk), true);
+  }
+
+  // The prims of one block whose lanes passed the other checks (each lane invalid_prim or < triangle count): false
+  // when one was stored by an earlier block (then none is marked) or twice in this block (`marking` set: the slow
+  // path tells the two apart); otherwise marks them all and counts them. Branch-free over the lanes.
+  bool mark_prims(const std::uint32_t* prim, bool& marking, std::size_t& stored_lanes) {
+    std::uint32_t seen = 0, used_lanes = 0;
     for (int k = 0; k < W; ++k) {
-      if (used[k] == 0) continue;
-      if (prim_seen_.test_and_set(tri[k])) return false;  // a repeat inside the block (or, concurrently, elsewhere)
-      ++stored_lanes;
+      const std::uint32_t used = prim[k] != invalid_prim;
+      used_lanes += used;
+      seen |= used & static_cast<std::uint32_t>(prim_seen_.test(used ? prim[k] : 0));
     }
-    box = bounds_of(blk);
+    if (seen != 0) return false;  // stored by an earlier block
+    marking = true;
+    std::uint32_t repeated = 0;
+    for (int k = 0; k < W; ++k)  // a repeat inside the block (or, concurrently, elsewhere)
+      if (prim[k] != invalid_prim) repeated |= static_cast<std::uint32_t>(prim_seen_.test_and_set(prim[k]));
+    if (repeated != 0) return false;
+    stored_lanes += used_lanes;
     return true;
   }
 
@@ -253,17 +286,7 @@ class BlockCheck {
     if (xsimd::any(used && ((differs != VI(0)) || unusable))) return false;
     alignas(64) std::uint32_t p[W];
     simd::store_int<W>(p, prim);
-    std::uint32_t seen = 0;
-    for (int k = 0; k < W; ++k) seen |= static_cast<std::uint32_t>(p[k] != invalid_prim && prim_seen_.test(p[k]));
-    if (seen != 0) return false;  // stored by an earlier block
-    marking = true;
-    for (int k = 0; k < W; ++k) {
-      if (p[k] == invalid_prim) continue;
-      if (prim_seen_.test_and_set(p[k])) return false;  // a repeat inside the block (or, concurrently, elsewhere)
-      ++stored_lanes;
-    }
-    box = bounds_of(blk);
-    return true;
+    return mark_prims(p, marking, stored_lanes) && (box = bounds_of(blk), true);
   }
 
   // The exact bounds of the block's stored lanes (padding lanes excluded): lane-wise minima and maxima, reduced.
@@ -317,24 +340,40 @@ class BlockCheck {
   const Walk& walk_;
   BitSet prim_seen_;
   bool gathers_fit_;
+  std::size_t stored_ = 0;     // check_one's count
+  std::size_t announced_ = 0;  // check_one's last before_blocks(end)
 };
 
-// Pass 2, one depth-first walk of the tree (lanes in order, so leaves come in block order for the builder's
-// files): reachability, lane boxes, leaf ranges, each block in exactly one leaf, and every lane box containing the
-// exact bounds of the triangles below it, taken from the stored corners (which pass 1 proved are the mesh's).
+// Where the tree walk gets each leaf block's bounds: from the parallel block pass's records, or by checking the
+// block right then (one pass over the bytes, no scratch memory: fresh scratch pages cost more than the checks).
+struct RecordedBoxes {
+  std::span<const BlockBox> boxes;
+  BlockBox operator()(std::size_t b) const { return boxes[b]; }
+};
 template <int W>
+struct CheckedBoxes {
+  BlockCheck<W>& check;
+  const std::function<void(std::size_t)>& before_blocks;
+  BlockBox operator()(std::size_t b) const { return check.check_one(b, before_blocks); }
+};
+
+// One depth-first walk of the tree (lanes in order, so leaves come in (nearly) block order for the builder's
+// files): reachability, lane boxes, leaf ranges, each block in exactly one leaf, and every lane box containing the
+// exact bounds of the triangles below it, taken from the stored corners (which the block check proved are the
+// mesh's). `BoxSource(b)` gives block b's bounds (RecordedBoxes or CheckedBoxes), once per block.
+template <int W, class BoxSource>
 class TreeWalk {
  public:
-  /// `boxes`: the bounds of every block, from BlockCheck.
-  TreeWalk(std::span<const WideNode<W>> nodes, std::span<const BlockBox> boxes, const Walk& walk)
-      : nodes_(nodes), boxes_(boxes), walk_(walk), node_seen_(nodes.size()), block_used_(boxes.size()) {}
+  TreeWalk(std::span<const WideNode<W>> nodes, std::size_t block_count, BoxSource boxes, const Walk& walk)
+      : nodes_(nodes), block_count_(block_count), boxes_(boxes), walk_(walk), node_seen_(nodes.size()),
+        block_used_(block_count) {}
 
   void run() {
     walk_tree();
     if (reached_nodes_ != nodes_.size())
       walk_.fail(std::to_string(nodes_.size() - reached_nodes_) + " nodes are unreachable from the root");
-    if (used_blocks_ != boxes_.size())
-      for (std::size_t b = 0; b < boxes_.size(); ++b)
+    if (used_blocks_ != block_count_)
+      for (std::size_t b = 0; b < block_count_; ++b)
         if (!block_used_.test(b)) walk_.fail("block " + std::to_string(b) + " belongs to no leaf");
   }
 
@@ -395,16 +434,16 @@ class TreeWalk {
 
   // Exact bounds of one leaf's stored triangles (padding lanes excluded); marks its blocks.
   Aabb leaf_bounds(std::uint32_t first, std::uint32_t count, std::size_t node, int node_lane) {
-    if (std::uint64_t{first} + count > boxes_.size())
+    if (std::uint64_t{first} + count > block_count_)
       walk_.fail(at(node, node_lane) + ": leaf blocks [" + std::to_string(first) + ", " +
-                 std::to_string(std::uint64_t{first} + count) + ") exceed the " + std::to_string(boxes_.size()) +
+                 std::to_string(std::uint64_t{first} + count) + ") exceed the " + std::to_string(block_count_) +
                  " blocks");
     Aabb box;
     for (std::uint32_t b = first; b < first + count; ++b) {
       if (block_used_.test_and_set(b))
         walk_.fail(at(node, node_lane) + ": block " + std::to_string(b) + " belongs to two leaves");
       ++used_blocks_;
-      const BlockBox& bb = boxes_[b];
+      const BlockBox bb = boxes_(b);
       box.lo = {std::min(box.lo.x, bb.lo[0]), std::min(box.lo.y, bb.lo[1]), std::min(box.lo.z, bb.lo[2])};
       box.hi = {std::max(box.hi.x, bb.hi[0]), std::max(box.hi.y, bb.hi[1]), std::max(box.hi.z, bb.hi[2])};
     }
@@ -412,16 +451,30 @@ class TreeWalk {
   }
 
   std::span<const WideNode<W>> nodes_;
-  std::span<const BlockBox> boxes_;
+  std::size_t block_count_;
+  BoxSource boxes_;
   const Walk& walk_;
   BitSet node_seen_, block_used_;
   std::size_t reached_nodes_ = 0, used_blocks_ = 0;
 };
 
-// Triangles with three usable corners, from one sequential pass over the vertices and one over the indices.
+// Whether every vertex is usable: one branch-free (vectorisable) pass over the coordinates' bits.
+bool all_vertices_usable(std::span<const Vec3> positions) {
+  const std::uint32_t max_bits = bits_of(max_coordinate);
+  std::uint32_t unusable = 0;
+  for (const Vec3& v : positions)
+    unusable |= static_cast<std::uint32_t>((std::bit_cast<std::uint32_t>(v.x) & 0x7FFFFFFFu) > max_bits) |
+                static_cast<std::uint32_t>((std::bit_cast<std::uint32_t>(v.y) & 0x7FFFFFFFu) > max_bits) |
+                static_cast<std::uint32_t>((std::bit_cast<std::uint32_t>(v.z) & 0x7FFFFFFFu) > max_bits);
+  return unusable == 0;
+}
+
+// Triangles with three usable corners: all of them when every vertex is usable (the common case, one pass over the
+// vertices), otherwise from a pass over the vertices and one over the indices.
 std::size_t count_finite_triangles(const Mesh& mesh) {
   const auto positions = mesh.positions();
   const auto indices = mesh.indices();
+  if (all_vertices_usable(positions)) return mesh.triangle_count();
   BitSet usable(positions.size());
   for (std::size_t v = 0; v < positions.size(); ++v)
     if (is_usable(positions[v])) usable.test_and_set(v);
@@ -455,26 +508,26 @@ void validate_bvh(const Mesh& mesh, std::span<const WideNode<W>> nodes, std::spa
     return;
   }
   if (nodes.size() > 0x7FFFFFFFull) walk.fail("more nodes than 31-bit child references can address");
+  if (!parallel) {
+    // One walk that checks each block when it reaches the block's leaf.
+    BlockCheck<W> block_check(mesh, blocks, walk, false);
+    TreeWalk<W, CheckedBoxes<W>>(nodes, blocks.size(), CheckedBoxes<W>{block_check, before_blocks}, walk).run();
+    check_complete(mesh, block_check.stored(), block_check.prims_seen(), walk);
+    return;
+  }
+  // The block pass in chunks on all threads (recording each block's bounds), beside the finite count; then the
+  // tree walk over the recorded bounds. The outcome is decided here; when a block is bad, the message comes from
+  // the one-thread validation, so it is the same for every thread count. (When every block is good, the walk
+  // meets exactly the failures the one-thread walk meets, in the same order.)
   // Scratch for the block bounds, uninitialised: from the heap when small (reused memory), on huge pages when
   // large (fresh 4 KiB pages would cost more than the checks).
   const std::size_t scratch_bytes = blocks.size() * sizeof(BlockBox);
   std::unique_ptr<BlockBox[]> heap_boxes;
   std::unique_ptr<AlignedBuffer> huge_boxes;
-  if (scratch_bytes >= AlignedBuffer::huge_page) huge_boxes = std::make_unique<AlignedBuffer>(scratch_bytes);
+  if (scratch_bytes >= AlignedBuffer::huge_threshold) huge_boxes = std::make_unique<AlignedBuffer>(scratch_bytes);
   else heap_boxes.reset(new BlockBox[blocks.size()]);
   BlockBox* boxes = huge_boxes ? reinterpret_cast<BlockBox*>(huge_boxes->data) : heap_boxes.get();
-  const std::span<const BlockBox> box_span(boxes, blocks.size());
-  if (!parallel) {
-    BlockCheck<W> block_check(mesh, blocks, boxes, walk, false);
-    const std::size_t stored = block_check.run(before_blocks);
-    TreeWalk<W>(nodes, box_span, walk).run();
-    check_complete(mesh, stored, block_check.prims_seen(), walk);
-    return;
-  }
-  // The block pass in chunks on all threads, beside the finite count; then the tree walk. The outcome is decided
-  // here; the message of a block failure comes from re-running the blocks in order, so it is the same for every
-  // thread count.
-  BlockCheck<W> block_check(mesh, blocks, boxes, walk, true);
+  BlockCheck<W> block_check(mesh, blocks, walk, true, boxes);
   std::atomic<std::size_t> stored{0};
   std::atomic<bool> blocks_bad{false};
   std::size_t finite = 0;
@@ -482,14 +535,19 @@ void validate_bvh(const Mesh& mesh, std::span<const WideNode<W>> nodes, std::spa
       [&] {
         parallel_for(blocks.size(), 2048, [&](std::size_t begin, std::size_t end) {
           if (blocks_bad.load(std::memory_order_relaxed)) return;
-          const std::size_t n = block_check.run_range(begin, end, false);
+          const std::size_t n = block_check.run_range(begin, end);
           if (n == SIZE_MAX) blocks_bad.store(true, std::memory_order_relaxed);
           else stored.fetch_add(n, std::memory_order_relaxed);
         });
       },
       [&] { finite = count_finite_triangles(mesh); });
-  if (blocks_bad.load()) BlockCheck<W>(mesh, blocks, boxes, walk, false).run();  // throws the first bad lane
-  TreeWalk<W>(nodes, box_span, walk).run();
+  if (blocks_bad.load()) {
+    validate_bvh<W>(mesh, nodes, blocks, name, false, {});  // throws the one-thread message
+    walk.fail("a block was rejected");                       // unreachable: the same checks fail on one thread
+  }
+  TreeWalk<W, RecordedBoxes>(nodes, blocks.size(), RecordedBoxes{std::span<const BlockBox>(boxes, blocks.size())},
+                             walk)
+      .run();
   check_complete(mesh, stored.load(), block_check.prims_seen(), walk, finite);
 }
 

@@ -48,15 +48,17 @@ std::size_t open_regular(const std::string& path, Descriptor& d) {
 }  // namespace
 
 AlignedBuffer::AlignedBuffer(std::size_t size) {
-  const bool huge = size >= huge_page;
-  region_size = (size == 0 ? 64 : size) + (huge ? huge_page : 0);
+  const bool huge = size >= huge_threshold;
+  // Huge: whole 2 MiB pages from a 2 MiB boundary (the last one partly unused).
+  const std::size_t used = huge ? (size + huge_page - 1) & ~(huge_page - 1) : (size == 0 ? 64 : size);
+  region_size = used + (huge ? huge_page : 0);
   region = ::mmap(nullptr, region_size, PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS, -1, 0);
   if (region == MAP_FAILED) throw std::bad_alloc();
   auto start = reinterpret_cast<std::uintptr_t>(region);
   if (huge) start = (start + huge_page - 1) & ~(std::uintptr_t{huge_page} - 1);
   data = reinterpret_cast<std::byte*>(start);
 #ifdef MADV_HUGEPAGE
-  if (huge) ::madvise(data, size & ~(huge_page - 1), MADV_HUGEPAGE);
+  if (huge) ::madvise(data, used, MADV_HUGEPAGE);
 #endif
 }
 

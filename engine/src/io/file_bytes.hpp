@@ -8,12 +8,14 @@
 
 namespace mq::detail {
 
-/// An owned buffer from an anonymous mapping, never value-initialised (contents start as zero pages). Large buffers
-/// are 2 MiB aligned and ask for transparent huge pages: first-touching a fresh 4 KiB page is the dominant cost of
-/// reading a big file into memory (one fault per page; under virtualisation each costs microseconds), and 2 MiB
-/// pages cut the faults 512x. Where huge pages are unavailable madvise fails harmlessly. Throws std::bad_alloc.
+/// An owned buffer from an anonymous mapping, never value-initialised (contents start as zero pages). Buffers of
+/// huge_threshold bytes or more are whole 2 MiB pages, 2 MiB aligned, and ask for transparent huge pages:
+/// first-touching a fresh 4 KiB page is the dominant cost of reading a file into memory (one fault per page; under
+/// virtualisation each costs microseconds: a 1.4 MB file took 5.5 ms on the project's VM), and 2 MiB pages cut the
+/// faults 512x. Where huge pages are unavailable madvise fails harmlessly. Throws std::bad_alloc.
 struct AlignedBuffer {
   static constexpr std::size_t huge_page = std::size_t{2} << 20;
+  static constexpr std::size_t huge_threshold = std::size_t{256} << 10;
   void* region = nullptr;
   std::size_t region_size = 0;
   std::byte* data = nullptr;  ///< 64-byte aligned (page aligned), at least `size` bytes

@@ -27,12 +27,14 @@ PendingSection section(SectionKind kind, std::span<const T> items) {
   return {kind, static_cast<std::uint32_t>(sizeof(T)), items.size(), items.data()};
 }
 
-void fill_build_settings(FileHeader& h, const BuildOptions& o, double build_seconds) {
+// The settings that determine the tree. Nothing that varies between identical builds is recorded (the thread
+// count is not stored, and build_seconds is written as 0), so the same tree always gives the same bytes.
+void fill_build_settings(FileHeader& h, const BuildOptions& o) {
   h.max_leaf_size = static_cast<std::uint32_t>(o.max_leaf_size);
   h.bins = static_cast<std::uint32_t>(o.bins);
   h.traversal_cost = o.traversal_cost;
   h.intersection_cost = o.intersection_cost;
-  h.build_seconds = build_seconds;
+  h.build_seconds = 0.0;
 }
 
 template <int W>
@@ -42,7 +44,7 @@ bool add_bvh_sections(const Scene& scene, FileHeader& h, std::vector<PendingSect
   const detail::BvhArrays<W>& a = bvh->arrays();
   h.node_width = W;
   h.block_width = W;
-  fill_build_settings(h, a.options, a.build_seconds);
+  fill_build_settings(h, a.options);
   sections.push_back(section(SectionKind::bvh_nodes, a.nodes));
   sections.push_back(section(SectionKind::bvh_blocks, a.blocks));
   return true;
@@ -69,7 +71,7 @@ std::vector<std::byte> serialize_scene(const Scene& scene) {
                                        section(SectionKind::indices, mesh.indices())};
   switch (scene.structure()) {
     case Structure::naive:
-    case Structure::bbox: fill_build_settings(h, BuildOptions{}, 0.0); break;
+    case Structure::bbox: fill_build_settings(h, BuildOptions{}); break;
     case Structure::bvh:
       if (!add_bvh_sections<4>(scene, h, sections) && !add_bvh_sections<8>(scene, h, sections))
         throw Error("save_scene: BVH scene of unknown width");
@@ -77,7 +79,7 @@ std::vector<std::byte> serialize_scene(const Scene& scene) {
     case Structure::kdtree: {
       const auto& kd = dynamic_cast<const detail::KdTreeScene&>(scene.impl());
       const detail::KdTreeArrays& a = kd.arrays();
-      fill_build_settings(h, a.options, a.build_seconds);
+      fill_build_settings(h, a.options);
       sections.push_back(section(SectionKind::kd_nodes, a.nodes));
       sections.push_back(section(SectionKind::kd_prims, a.prim_indices));
       sections.push_back(section(SectionKind::kd_bounds, std::span<const Aabb>(&a.bounds, 1)));
