@@ -188,6 +188,7 @@ TEST_CASE("io: damage anywhere in a large BVH file is found on every load path (
   REQUIRE(h.sections[3].kind == static_cast<std::uint32_t>(tf::SectionKind::bvh_blocks));
   const std::size_t block_count = h.sections[3].count, node_count = h.sections[2].count;
   REQUIRE(block_count > 2000);
+  REQUIRE(full.size() > (std::size_t{2} << 20));  // read in several pieces on 2 threads (FileBytes::fetch_all)
   const auto reseal = [](std::vector<std::byte>& b) {
     tf::FileHeader hh;
     std::memcpy(&hh, b.data(), sizeof(hh));

@@ -12,6 +12,7 @@
 #include <new>
 #include <string>
 
+#include "build/executor.hpp"
 #include "meshquery/types.hpp"
 
 namespace mq::detail {
@@ -45,6 +46,31 @@ std::size_t open_regular(const std::string& path, Descriptor& d) {
   return static_cast<std::size_t>(st.st_size);
 }
 
+// fetch and fetch_all over `fill(from, to)`, which makes bytes [from, to) of the buffer valid.
+template <class Fill>
+FileBytes filled_on_demand(std::shared_ptr<AlignedBuffer> buffer, std::span<const std::byte> bytes, Fill fill) {
+  const std::size_t size = bytes.size();
+  auto done = std::make_shared<std::size_t>(0);  // bytes [0, done) are valid
+  auto fetch = [fill, done, size](std::size_t end) {
+    end = std::min(end, size);
+    if (*done >= end) return;
+    fill(*done, end);
+    *done = end;
+  };
+  // The rest in pieces of one huge page on the arena's threads, each thread first-touching (zeroing) the pages it
+  // fills.
+  auto fetch_all = [fill, done, size] {
+    if (*done >= size) return;
+    constexpr std::size_t piece = AlignedBuffer::huge_page;
+    const std::size_t from = *done, pieces = (size - from + piece - 1) / piece;
+    parallel_for(pieces, 1, [&](std::size_t begin, std::size_t end) {
+      fill(from + begin * piece, std::min(size, from + end * piece));
+    });
+    *done = size;
+  };
+  return {std::move(buffer), bytes, std::move(fetch), std::move(fetch_all)};
+}
+
 }  // namespace
 
 AlignedBuffer::AlignedBuffer(std::size_t size) {
@@ -67,7 +93,7 @@ AlignedBuffer::~AlignedBuffer() { ::munmap(region, region_size); }
 FileBytes map_file(const std::string& path) {
   Descriptor d;
   const std::size_t size = open_regular(path, d);
-  if (size == 0) return {std::make_shared<int>(0), {}};
+  if (size == 0) return {std::make_shared<int>(0), {}, {}, {}};
   auto mapping = std::make_shared<Mapping>();
   // MAP_POPULATE: validation reads every byte anyway, so fault all pages in with one call instead of one by one.
 #ifdef MAP_POPULATE
@@ -80,7 +106,7 @@ FileBytes map_file(const std::string& path) {
   mapping->data = p;
   mapping->size = size;
   const std::span<const std::byte> bytes(static_cast<const std::byte*>(p), size);
-  return {std::move(mapping), bytes};
+  return {std::move(mapping), bytes, {}, {}};
 }
 
 FileBytes read_file(const std::string& path) {
@@ -88,32 +114,26 @@ FileBytes read_file(const std::string& path) {
   const std::size_t size = open_regular(path, *d);
   auto buffer = std::make_shared<AlignedBuffer>(size);
   const std::span<const std::byte> bytes(buffer->data, size);
-  // The bytes before `done` are read; fetch reads on from there (pread, no shared file offset).
-  auto done = std::make_shared<std::size_t>(0);
-  auto fetch = [d, buffer, done, size, path](std::size_t end) {
-    end = std::min(end, size);
-    while (*done < end) {
-      const ssize_t n = ::pread(d->fd, buffer->data + *done, end - *done, static_cast<off_t>(*done));
+  // Reads [from, to) completely (pread: no shared file offset, so ranges can be read side by side).
+  auto read_range = [d, buffer, path](std::size_t from, std::size_t to) {
+    while (from < to) {
+      const ssize_t n = ::pread(d->fd, buffer->data + from, to - from, static_cast<off_t>(from));
       if (n < 0 && errno == EINTR) continue;
       if (n < 0) throw Error(path + ": read failed: " + errno_text());
-      if (n == 0) throw Error(path + ": truncated while reading (the file shrank to " + std::to_string(*done) + " bytes)");
-      *done += static_cast<std::size_t>(n);
+      if (n == 0) throw Error(path + ": truncated while reading (the file ended at byte " + std::to_string(from) + ")");
+      from += static_cast<std::size_t>(n);
     }
   };
-  return {std::move(buffer), bytes, std::move(fetch)};
+  return filled_on_demand(std::move(buffer), bytes, std::move(read_range));
 }
 
 FileBytes copy_to_aligned(std::span<const std::byte> bytes) {
   auto buffer = std::make_shared<AlignedBuffer>(bytes.size());
   const std::span<const std::byte> view(buffer->data, bytes.size());
-  auto done = std::make_shared<std::size_t>(0);
-  auto fetch = [buffer, done, bytes](std::size_t end) {
-    end = std::min(end, bytes.size());
-    if (*done >= end) return;
-    std::memcpy(buffer->data + *done, bytes.data() + *done, end - *done);
-    *done = end;
+  auto copy_range = [buffer, bytes](std::size_t from, std::size_t to) {
+    if (to > from) std::memcpy(buffer->data + from, bytes.data() + from, to - from);
   };
-  return {std::move(buffer), view, std::move(fetch)};
+  return filled_on_demand(std::move(buffer), view, std::move(copy_range));
 }
 
 }  // namespace mq::detail

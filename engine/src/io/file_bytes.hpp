@@ -32,9 +32,15 @@ struct FileBytes {
   /// the file's bytes (they read as 0 before; throws mq::Error if the file shrank meanwhile). Filling piece by piece
   /// lets the reader check each piece while it is still in cache. Unset for a mapping: all bytes are there.
   std::function<void(std::size_t)> fetch;
+  /// Set with fetch: like fetch(bytes.size()), in pieces on the current arena's threads (build/executor.hpp).
+  std::function<void()> fetch_all;
   /// Makes bytes [0, end) valid (see fetch).
   void ensure(std::size_t end) const {
     if (fetch) fetch(end);
+  }
+  /// Makes every byte valid, reading on all the current arena's threads.
+  void ensure_all() const {
+    if (fetch_all) fetch_all();
   }
 };
 

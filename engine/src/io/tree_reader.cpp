@@ -345,7 +345,7 @@ Scene parse(const detail::FileBytes& file, const std::string& name, int threads)
       if (structure_error) std::rethrow_exception(structure_error);
       return std::move(*scene);
     }
-    file.ensure(bytes.size());
+    file.ensure_all();
     check_padding(bytes, h, r);
     std::exception_ptr checksum_error, structure_error;
     std::optional<Scene> scene;
