@@ -44,6 +44,16 @@ float closest_slack(const WideNode<W>& root, Vec3 p) {
   return 1024.0f * FLT_EPSILON * m + 0x1p-60f;
 }
 
+/// Starts loading the node or first leaf block of `ref` into cache (a hint; no effect on results).
+template <int W>
+inline void prefetch_child(std::span<const WideNode<W>> nodes, std::span<const TriangleBlock<W>> blocks,
+                           std::uint32_t ref) {
+  const char* at = ChildRef::is_leaf(ref) ? reinterpret_cast<const char*>(&blocks[ChildRef::first_block(ref)])
+                                          : reinterpret_cast<const char*>(&nodes[ChildRef::node_index(ref)]);
+  const std::size_t bytes = ChildRef::is_leaf(ref) ? sizeof(TriangleBlock<W>) : sizeof(WideNode<W>);
+  for (std::size_t off = 0; off < bytes; off += 64) __builtin_prefetch(at + off);
+}
+
 /// Visits, nearest first, every leaf block whose box is within sqrt(bound2) of p; `bound2` may shrink while
 /// `leaf(block)` runs (it is re-read after every call). Precondition: nodes is not empty, p is finite.
 template <int W, class Leaf>
@@ -79,6 +89,9 @@ void traverse_nearest(std::span<const WideNode<W>> nodes, std::span<const Triang
         Entry* top = stack.slots();
         for (int i = 0; i < W; ++i) top[slot[i]] = Entry{d2[i], node.child[i]};
         ref = top[n - 1].ref;
+        // The second nearest is the likeliest next pop: start its cache misses now (armadillo, uniform points, CPU
+        // time: -3.5% at 52K triangles, -10% at 832K; prefetching the third too gained nothing more).
+        if (n > 1) prefetch_child<W>(nodes, blocks, top[n - 2].ref);
         stack.advance(std::size_t(n - 1));
         continue;
       }
