@@ -57,13 +57,13 @@ double BinnedSah::find_sah_split(const BuildRange& r, Split& best) const {
   const std::size_t n = r.size();
   const int nb = binner.bins;
   if (n >= parallel_bin_threshold) {
-    // Fixed chunks, merged in chunk order: the same bits for any thread count.
-    const std::size_t chunks = (n + bin_chunk - 1) / bin_chunk;
+    // Chunks merged in chunk order (min/max and counts: exact), so the same bits for any thread count.
+    const std::size_t chunk = bin_chunk(n);
+    const std::size_t chunks = (n + chunk - 1) / chunk;
     std::vector<Bins> partial(chunks);
     parallel_for(chunks, 1, [&](std::size_t cb, std::size_t ce) {
       for (std::size_t c = cb; c < ce; ++c)
-        bin_refs(refs_, r.begin + c * bin_chunk, std::min(r.end, r.begin + (c + 1) * bin_chunk), binner,
-                 partial[c]);
+        bin_refs(refs_, r.begin + c * chunk, std::min(r.end, r.begin + (c + 1) * chunk), binner, partial[c]);
     });
     bins = partial[0];
     for (std::size_t c = 1; c < chunks; ++c) bins.add(partial[c], nb);

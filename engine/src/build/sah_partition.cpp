@@ -72,7 +72,7 @@ std::size_t BinnedSah::partition(const BuildRange& r, BuildBox& lcbox, BuildBox&
   };
   Side all;
   if (n >= parallel_bin_threshold) {
-    constexpr std::size_t chunk_words = bin_chunk / 64;
+    const std::size_t chunk_words = bin_chunk(n) / 64;
     const std::size_t chunks = (words + chunk_words - 1) / chunk_words;
     std::vector<Side> part(chunks);
     parallel_for(chunks, 1, [&](std::size_t cb, std::size_t ce) {
