@@ -21,7 +21,7 @@ void grow_centroid(BuildBox& cb, const PrimRef& r) {
   cb.grow_point(c);
 }
 
-constexpr std::size_t chunk_size = std::size_t{1} << 15;
+constexpr std::size_t chunk_size = std::size_t{1} << 13;
 
 struct ChunkResult {
   std::size_t count = 0;

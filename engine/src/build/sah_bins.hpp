@@ -16,14 +16,14 @@ namespace mq::detail {
 inline constexpr int max_bins = 32;
 /// Ranges of at least this many references are binned and classified in parallel chunks. Low enough that a small
 /// scene's top splits (where the whole range is one task) use both threads; a chunk still costs ~10 us of work.
-inline constexpr std::size_t parallel_bin_threshold = 1u << 13;
+inline constexpr std::size_t parallel_bin_threshold = 1u << 12;
 
-/// The chunk length for a parallel pass over n references: at least 4096, and at most ~32 chunks per range so the
+/// The chunk length for a parallel pass over n references: at least 2048, and at most ~32 chunks per range so the
 /// per-chunk partial results stay small on huge ranges. A multiple of 64 (the partition's bit words). It depends
 /// on n only, and the merged results (bucket boxes and counts, centroid boxes: min/max and integer sums) do not
 /// depend on the chunking at all, so trees are the same bits for any thread count and any chunk length.
 inline std::size_t bin_chunk(std::size_t n) {
-  const std::size_t c = std::max<std::size_t>(std::size_t{1} << 12, (n + 31) / 32);
+  const std::size_t c = std::max<std::size_t>(std::size_t{1} << 11, (n + 31) / 32);
   return (c + 63) / 64 * 64;
 }
 

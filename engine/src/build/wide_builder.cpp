@@ -10,7 +10,7 @@
 namespace mq::detail {
 namespace {
 
-constexpr std::size_t parallel_task_threshold = 1u << 10;  // children with more references become parallel tasks
+constexpr std::size_t parallel_task_threshold = 1u << 9;  // children with more references become parallel tasks
 
 template <int W>
 WideNode<W> empty_node() {

@@ -70,7 +70,11 @@ std::shared_ptr<const BvhScene<W>> BvhScene<W>::build(Mesh mesh, const BuildOpti
     SahParams params;
     params.bins = options.bins;
     params.max_leaf_size = options.max_leaf_size;
-    params.block_width = W;
+    // The SAH leaf cost counts 8-triangle units for both widths. For BVH4, counting its own 4-wide blocks split
+    // ranges of 5..16 triangles that run faster as one leaf: on armadillo_s2 (832K triangles, t1, CPU time, min
+    // of 4) units of 8 build 30% faster and trace random rays 17% faster, camera rays the same. For BVH8, units of
+    // 16 would build 22% faster but trace shadow rays up to 7% slower, so it stays at 8.
+    params.block_width = 8;
     params.traversal_cost = options.traversal_cost;
     params.intersection_cost = options.intersection_cost;
     storage->bvh = build_wide_bvh<W>(compute_prim_refs(mesh), mesh, params);
