@@ -28,7 +28,7 @@ struct BuildOptions {
   int bins = 16;              ///< SAH buckets per axis, 2..32
   int threads = 0;            ///< 0: all hardware threads; the tree is bitwise identical for any count
   float traversal_cost = 1.0f;     ///< SAH cost of visiting a node, relative to...
-  float intersection_cost = 1.0f;  ///< ...the cost of intersecting one triangle block
+  float intersection_cost = 1.0f;  ///< ...the cost of intersecting up to 8 triangles of a leaf (any width)
 
   /// Throws mq::Error when a field is out of range.
   void validate() const;
