@@ -14,6 +14,7 @@
 //   left are finished with the single-ray kernel. Each path is bitwise the single-ray answer, and the tie rule
 //   (smaller t, then smaller prim) makes the result independent of the visiting order.
 #include <cstdint>
+#include <new>
 #include <span>
 
 #include "bvh/bvh_scene.hpp"
@@ -56,12 +57,14 @@ bool trace_coherent(const BvhArrays<W>& bvh, std::span<const Ray> rays, PacketRa
   const WideNode<W>* nodes = bvh.nodes.data();
   const TriangleBlock<W>* blocks = bvh.blocks.data();
 
-  // Watertight setups, made when first needed: most packets of a camera reach no leaf.
-  WatertightRay tri[P];
+  // Watertight setups, made when first needed: most packets of a camera reach no leaf (so the storage is left
+  // uninitialized; ray i's entry is constructed when bit i of tri_ready is set).
+  alignas(WatertightRay) unsigned char tri_storage[P * sizeof(WatertightRay)];
+  WatertightRay* const tri = reinterpret_cast<WatertightRay*>(tri_storage);
   std::uint32_t tri_ready = 0;
   auto tri_of = [&](int i) -> const WatertightRay& {
     if (!((tri_ready >> i) & 1u)) {
-      tri[i] = make_valid_watertight_ray(rays[i]);
+      ::new (static_cast<void*>(tri + i)) WatertightRay(make_valid_watertight_ray(rays[i]));
       tri_ready |= 1u << i;
     }
     return tri[i];

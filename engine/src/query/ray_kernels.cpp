@@ -47,6 +47,11 @@ std::size_t packet_size(Kernel k, std::span<const Ray> rays) {
 /// Closest hits of rays[0, n <= P) as one packet, falling back to single rays if the tree is too deep.
 template <int W, int P>
 void closest_packet(const BvhScene<W>& scene, std::span<const Ray> rays, Hit* hits) {
+  if (rays.size() == P) {  // a full packet: straight into the output
+    if (!trace_packet<W, P, false>(scene.arrays(), rays, hits))
+      for (std::size_t i = 0; i < P; ++i) hits[i] = scene.intersect(rays[i]);
+    return;
+  }
   Hit tmp[P];
   if (trace_packet<W, P, false>(scene.arrays(), rays, tmp)) {
     std::copy_n(tmp, rays.size(), hits);

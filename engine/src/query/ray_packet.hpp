@@ -116,17 +116,16 @@ bool trace_packet(const BvhArrays<W>& bvh, std::span<const Ray> rays, Hit* hits)
   }
   if (packet == 0) return true;
 
-  // The packet's frustum (packet_frustum.hpp).
+  // The packet's frustum (packet_frustum.hpp). One octant: the coherent traversal (packet_coherent.hpp).
   PacketFrustum<W> frustum;
   make_packet_frustum<W>(pk, packet, frustum);
+  if (frustum.usable) return trace_coherent<W, P, AnyHit>(bvh, rays, pk, packet, frustum, hits);
   // Per-ray watertight setups, made when the ray first reaches a leaf.
   WatertightRay tri[P];
   std::uint32_t tri_ready = 0;
   // The packet-wide leaf test's setup, made when a leaf is first reached by enough rays.
   PacketTriangleRays<P> together_rays;
   bool together_ready = false;
-  // One octant: the coherent traversal (packet_coherent.hpp).
-  if (frustum.usable) return trace_coherent<W, P, AnyHit>(bvh, rays, pk, packet, frustum, hits);
   auto tri_of = [&](int i) -> const WatertightRay& {
     if (!((tri_ready >> i) & 1u)) {
       tri[i] = make_watertight_ray(rays[i]);
