@@ -4,7 +4,8 @@
 // Each step tests all W children of a node at once (ray_node_test.hpp). Closest hit: the children hit are ordered
 // by entry distance and pushed far to near with that distance, so a popped entry farther than the current hit is
 // skipped (Embree kernels/bvh/bvh_traverser1.h; pbrt-v4 BVHAggregate::Intersect is the scalar shape). Fast paths:
-// no child hit (pop) and exactly one (descend, no push). Any hit: no sorting, exit at the first hit.
+// no child hit (pop) and exactly one (descend, no push). Any hit: no sorting, exit at the first hit. A pushed child
+// is prefetched (its node, or its leaf's first block), so its load overlaps the work on the nearer subtree.
 // Leaves are intersected W triangles at a time (watertight_simd.hpp).
 //
 // Ties: a hit replaces the current one when t is smaller, or equal with a smaller prim id -- the naive baseline's
@@ -61,6 +62,17 @@ inline void merge_block_hits(const BlockHits<W>& h, const TriangleBlock<W>& bloc
   }
 }
 
+/// Starts loading what a stacked child will read when popped: its node, or its leaf's first triangle block.
+template <int W>
+[[gnu::always_inline]] inline void prefetch_child(const WideNode<W>* nodes, const TriangleBlock<W>* blocks,
+                                                  std::uint32_t ref) {
+  const bool inner = ChildRef::is_inner(ref);
+  const char* p = inner ? reinterpret_cast<const char*>(nodes + ChildRef::node_index(ref))
+                        : reinterpret_cast<const char*>(blocks + ChildRef::first_block(ref));
+  const std::size_t bytes = inner ? sizeof(WideNode<W>) : sizeof(TriangleBlock<W>);
+  for (std::size_t b = 0; b < bytes; b += 64) __builtin_prefetch(p + b);
+}
+
 }  // namespace single_detail
 
 /// What one traversal pass ended with.
@@ -107,15 +119,19 @@ TracePass trace1_pass(const BvhArrays<W>& bvh, const NodeRayV<W>& nr, LazyWatert
           const bool swap = !AnyHit && tn[second] < tn[first];
           const int near = swap ? second : first, far = swap ? first : second;
           stack[sp++] = {node.child[far], tn[far]};
+          single_detail::prefetch_child<W>(nodes, blocks, node.child[far]);
           cur = node.child[near];
           continue;
         }
         StackEntry* base = stack + sp;
         stack[sp++] = {node.child[first], tn[first]};
         stack[sp++] = {node.child[second], tn[second]};
+        single_detail::prefetch_child<W>(nodes, blocks, node.child[first]);
+        single_detail::prefetch_child<W>(nodes, blocks, node.child[second]);
         for (; mask; mask = clear_first(mask)) {
           const int i = first_bit(mask);
           stack[sp++] = {node.child[i], tn[i]};
+          single_detail::prefetch_child<W>(nodes, blocks, node.child[i]);
         }
         if constexpr (!AnyHit) single_detail::sort_far_to_near(base, stack + sp);
         cur = stack[--sp].ref;
