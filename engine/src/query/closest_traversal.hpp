@@ -82,6 +82,11 @@ void traverse_nearest(std::span<const WideNode<W>> nodes, std::span<const Triang
         // branch; the nearest lands on top and is descended into at once, the others stay pushed with their
         // distance so that entries the shrinking bound overtakes are skipped without a node fetch.
         const int n = simd::popcount(bits);
+        // A single child (a quarter of the expanded nodes, armadillo): descend, nothing to order or push.
+        if (n == 1) {
+          ref = node.child[simd::first_bit(bits)];
+          continue;
+        }
         alignas(64) std::int32_t slot[W];
         near_far_slots<W>(d2v, hit, n, slot);
         alignas(64) float d2[W];
