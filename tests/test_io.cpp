@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "bvh/bvh_scene.hpp"
+#include "io/bvh_validation.hpp"
 #include "io/tree_format.hpp"
 #include "meshquery/meshquery.hpp"
 #include "support/scenes.hpp"
@@ -143,10 +144,18 @@ std::string load_error_with(const Bytes& b, int threads) {
   return "";
 }
 
-// The error (empty when the load succeeds); one thread and two (checksums beside the structural checks) must agree.
+// The error (empty when the load succeeds); one thread and two (checksums beside the structural checks) must agree,
+// with the block check on SIMD gathers and on its plain-loads path (mq::detail::block_loads_override).
 std::string load_error(const Bytes& b) {
   const std::string one = load_error_with(b, 1), two = load_error_with(b, 2);
   CHECK_MESSAGE(one == two, "1 thread: '" << one << "', 2 threads: '" << two << "'");
+  for (int loads : {2}) {  // the block check's plain-loads path, otherwise taken only for huge meshes
+    mq::detail::block_loads_override = loads;
+    const std::string forced_one = load_error_with(b, 1), forced_two = load_error_with(b, 2);
+    mq::detail::block_loads_override = 0;
+    CHECK_MESSAGE(forced_one == one, "block loads " << loads << ", 1 thread: '" << forced_one << "' vs '" << one << "'");
+    CHECK_MESSAGE(forced_two == one, "block loads " << loads << ", 2 threads: '" << forced_two << "' vs '" << one << "'");
+  }
   return one;
 }
 

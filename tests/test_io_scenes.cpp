@@ -13,6 +13,7 @@
 
 #include "bvh/triangle_block.hpp"
 #include "bvh/wide_node.hpp"
+#include "io/bvh_validation.hpp"
 #include "io/tree_format.hpp"
 #include "meshquery/meshquery.hpp"
 #include "support/scenes.hpp"
@@ -223,7 +224,10 @@ TEST_CASE("io: damage anywhere in a large BVH file is found on every load path (
     return seen;
   };
   const auto expect = [&](const std::vector<std::byte>& b, const std::string& part, const std::string& what) {
-    const std::vector<std::string> seen = errors(b);
+    std::vector<std::string> seen = errors(b);  // the block check on SIMD gathers
+    mq::detail::block_loads_override = 2;       // and on its plain-loads path
+    for (std::string& e : errors(b)) seen.push_back(std::move(e));
+    mq::detail::block_loads_override = 0;
     for (const std::string& e : seen) {
       CHECK_MESSAGE(e == seen[0], what << ": '" << e << "' vs '" << seen[0] << "'");
       CHECK_MESSAGE(e.find(part) != std::string::npos, what << ": expected '" << part << "', got '" << e << "'");

@@ -91,7 +91,7 @@ class BlockCheck {
   BlockCheck(const Mesh& mesh, std::span<const TriangleBlock<W>> blocks, const Walk& walk, bool concurrent,
              BlockBox* boxes = nullptr)
       : mesh_(mesh), blocks_(blocks), boxes_(boxes), walk_(walk), prim_seen_(mesh.triangle_count(), concurrent),
-        gathers_fit_(gathers_fit()) {}
+        gathers_fit_(use_gathers()) {}
 
   /// Checks block b (in whatever order the tree walk reaches the blocks) and returns its bounds; throws on its
   /// first bad lane. Prefetches the blocks that follow b in the array, as the pass over a range does: the builder
@@ -177,9 +177,10 @@ class BlockCheck {
     }
   }
 
-  // The same check in plain loops over the lanes, for meshes too large for 32-bit gather offsets: true when every lane is padding or an in-range, not yet seen prim whose stored corners are bitwise the mesh's
-  // and usable; then marks the prims. `marking` tells the slow path that only the marking (a prim repeated inside
-  // the block) failed.
+  // The same check in plain loops over the lanes (two rounds of independent loads: the index triples, then the
+  // corners), for meshes too large for 32-bit gather offsets (and in tests: block_loads_override). True when every
+  // lane is padding or an in-range, not yet seen prim whose stored corners are bitwise the mesh's and usable; then
+  // marks the prims. `marking` tells the slow path that only the marking (a prim repeated inside the block) failed.
   bool check_block_scalar(const TriangleBlock<W>& blk, bool& marking, std::size_t& stored_lanes, BlockBox& box) {
     const std::size_t tris = mesh_.triangle_count();
     if (tris == 0) {  // no mesh to read: only padding lanes are valid
@@ -247,9 +248,12 @@ class BlockCheck {
     return true;
   }
 
-  // Whether gather offsets (3 * triangle + corner, 3 * vertex + axis) fit in 31 bits.
-  bool gathers_fit() const {
-    return mesh_.indices().size() < (std::size_t{1} << 31) && 3 * mesh_.positions().size() < (std::size_t{1} << 31);
+  // Whether the gather path serves this mesh: gather offsets (3 * triangle + corner, 3 * vertex + axis) fit in 31
+  // bits, and no test forced the plain loads (block_loads_override).
+  bool use_gathers() const {
+    const bool fit =
+        mesh_.indices().size() < (std::size_t{1} << 31) && 3 * mesh_.positions().size() < (std::size_t{1} << 31);
+    return fit && block_loads_override.load(std::memory_order_relaxed) != 2;
   }
 
   // One block as SIMD lanes: true when every lane is padding or an in-range, not yet seen prim whose stored corners

@@ -1,5 +1,6 @@
 #pragma once
 // Structural validation of BVH arrays read from a tree file, before any query can touch them.
+#include <atomic>
 #include <cstddef>
 #include <functional>
 #include <span>
@@ -10,6 +11,10 @@
 #include "meshquery/mesh.hpp"
 
 namespace mq::detail {
+
+/// For tests: 2 makes the block check use its plain-loads path (otherwise only taken for meshes too large for 32-bit
+/// gather offsets) instead of SIMD gathers; 0 (or 1) is the normal choice. Both give the same outcome and message.
+inline std::atomic<int> block_loads_override{0};
 
 /// Deepest tree (in nodes, root = 1) a loaded file may hold; deeper trees are rejected so fixed-size traversal
 /// stacks (sized for the builder's bound: binary depth <= 64 + log2(n) < 100) can never overflow.
