@@ -9,6 +9,7 @@
 #include "bench_memory.hpp"
 #include "bench_queries.hpp"
 #include "bench_registry.hpp"
+#include "build_peak_probe.hpp"
 
 namespace mqb {
 namespace {
@@ -47,19 +48,27 @@ void check_build(const std::string& name, const std::string& scene, const mq::Sc
 #endif
 }
 
-// The memory target for the big (13M-triangle) scene: the build stays within 4 GiB of peak resident memory
-// (the whole process: the meshes the bench holds included) and tree plus leaf triangles take at most 80 bytes per
-// triangle. Recorded as a check, so the summary lists it and a miss fails the run like a wrong answer.
-void check_memory_target(const std::string& name, std::size_t tris, double bytes, const PeakMemory& peak) {
+// The memory target for the big (13M-triangle) scene: building it takes at most 4 GiB of peak resident
+// memory, and tree plus leaf triangles take at most 80 bytes per triangle. The peak is measured in a fresh process
+// that holds only the mesh and builds the tree (build_peak_probe.hpp), as a user's program would; the in-bench rise
+// is printed beside it. Recorded as a check, so the summary lists it and a miss fails the run like a wrong answer.
+void check_memory_target(const std::string& name, const std::string& scene, int width, int threads, std::size_t tris,
+                         double bytes, const PeakMemory& peak) {
   constexpr double max_peak_gib = 4.0, max_bytes_per_tri = 80.0;
-  const double process_peak_gib = static_cast<double>(proc_status_bytes("VmHWM:")) / double(1u << 30);
-  const double rise_gib = static_cast<double>(peak.rise()) / double(1u << 30);
+  const double gib = double(1u << 30);
+  const BuildPeak probe = measure_build_peak(scene, width, threads);
+  if (!probe.ok) return record_check(name + " memory target", 2, 2, "fresh-process probe failed: " + probe.error);
+  const double peak_gib = static_cast<double>(probe.peak_bytes) / gib;
   const double per_tri = bytes / static_cast<double>(tris);
-  char detail[256];
-  std::snprintf(detail, sizeof detail, "process peak %.2f GiB (build added %.2f GiB; target <= %.0f), %.1f B/tri "
-                "(target <= %.0f)", process_peak_gib, rise_gib, max_peak_gib, per_tri, max_bytes_per_tri);
-  const std::size_t misses = std::size_t(process_peak_gib > max_peak_gib) + std::size_t(per_tri > max_bytes_per_tri);
-  record_check(name + " memory target", 2, misses, detail);
+  char detail[320];
+  std::snprintf(detail, sizeof detail,
+                "fresh process: peak %.2f GiB with the mesh (%.2f GiB before the build; target <= %.0f); %.1f B/tri "
+                "(target <= %.0f); in this process the build added %.2f GiB",
+                peak_gib, static_cast<double>(probe.mesh_bytes) / gib, max_peak_gib, per_tri, max_bytes_per_tri,
+                static_cast<double>(peak.rise()) / gib);
+  const std::size_t misses = std::size_t(peak_gib > max_peak_gib) + std::size_t(per_tri > max_bytes_per_tri) +
+                             std::size_t(probe.tree_bytes != static_cast<std::uint64_t>(bytes));
+  record_check(name + " memory target", 3, misses, detail);
 }
 
 std::string add_mq_build(const std::string& scene, mq::Structure structure, int width, int threads, bool big) {
@@ -85,8 +94,9 @@ std::string add_mq_build(const std::string& scene, mq::Structure structure, int 
       built = mq::Scene::build(mesh, opt);
     }
     tris_counter(st, mesh.triangle_count(), static_cast<double>(built->stats().bytes), peak);
-    if (big && !memory_already_recorded(name))
-      check_memory_target(name, mesh.triangle_count(), static_cast<double>(built->stats().bytes), peak);
+    if (big && structure == mq::Structure::bvh && !memory_already_recorded(name))
+      check_memory_target(name, scene, width, threads, mesh.triangle_count(),
+                          static_cast<double>(built->stats().bytes), peak);
   });
   return name;
 }

@@ -21,6 +21,7 @@
 #include <unistd.h>
 
 #include "bench_cases.hpp"
+#include "build_peak_probe.hpp"
 #include "bench_mesh.hpp"
 #include "bench_registry.hpp"
 
@@ -105,6 +106,8 @@ int main(int argc, char** argv) {
   int kept = 1;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
+    if (a.rfind("--mq_build_peak=", 0) == 0)  // internal: the memory target's fresh probe process
+      return run_build_peak_probe(a.substr(16));
     if (a == "--quick")
       config().quick = true;
     else if (a.rfind("--mq_scenes=", 0) == 0)
