@@ -5,7 +5,7 @@
 // by entry distance and pushed far to near with that distance, so a popped entry farther than the current hit is
 // skipped (Embree kernels/bvh/bvh_traverser1.h; pbrt-v4 BVHAggregate::Intersect is the scalar shape). Fast paths:
 // no child hit (pop) and exactly one (descend, no push). Any hit: no sorting, exit at the first hit. A pushed child
-// is prefetched (its node, or its leaf's first block), so its load overlaps the work on the nearer subtree.
+// is prefetched (its node, or its leaf's first lines), so its load overlaps the work on the nearer subtree.
 // Leaves are intersected W triangles at a time (watertight_simd.hpp).
 //
 // Ties: a hit replaces the current one when t is smaller, or equal with a smaller prim id -- the naive baseline's
@@ -66,11 +66,13 @@ inline void merge_block_hits(const BlockHits<W>& h, const TriangleBlock<W>& bloc
 template <int W>
 [[gnu::always_inline]] inline void prefetch_child(const WideNode<W>* nodes, const TriangleBlock<W>* blocks,
                                                   std::uint32_t ref) {
+  // A fixed count of cache lines (unrolled, no loop): all of a node, or the first lines of a block's vertex
+  // arrays; the rest of the block follows by itself.
   const bool inner = ChildRef::is_inner(ref);
   const char* p = inner ? reinterpret_cast<const char*>(nodes + ChildRef::node_index(ref))
                         : reinterpret_cast<const char*>(blocks + ChildRef::first_block(ref));
-  const std::size_t bytes = inner ? sizeof(WideNode<W>) : sizeof(TriangleBlock<W>);
-  for (std::size_t b = 0; b < bytes; b += 64) __builtin_prefetch(p + b);
+  constexpr int lines = static_cast<int>(std::min(sizeof(WideNode<W>), sizeof(TriangleBlock<W>)) / 64);
+  for (int b = 0; b < lines; ++b) __builtin_prefetch(p + 64 * b);
 }
 
 }  // namespace single_detail
