@@ -229,6 +229,37 @@ TEST_CASE_TEMPLATE("ray kernels: axis-parallel rays through grid vertices and ed
   CHECK(interior_hits == interior);
 }
 
+TEST_CASE_TEMPLATE("ray kernels: shadow rays from surface points to a light (any hit visits far children first)", T,
+                   Width<4>, Width<8>) {
+  // Occlusion rays as renderers issue them: from a point on a triangle (lifted along the normal, or exactly on
+  // it) to a light, tmax = 1. The any-hit kernels visit the farthest children first; every answer must still
+  // equal the brute force, including rays whose origin lies on the triangle (t = 0 hits).
+  const Mesh meshes[] = {test::sphere(16, 24, 1.0f, {}, 0.1f, 3), test::random_soup(5, 400, 2.0f)};
+  for (const Mesh& mesh : meshes) {
+    const Scene scene = build_bvh<T::W>(mesh);
+    const Aabb b = test::bounds(mesh);
+    const Vec3 e = b.hi - b.lo;
+    const Vec3 light{b.lo.x + 0.3f * e.x, b.hi.y + 1.5f * e.y, b.lo.z + 0.6f * e.z};
+    test::Rng rng(17);
+    std::vector<Ray> rays;
+    for (std::size_t t = 0; t < mesh.triangle_count(); ++t) {
+      const Triangle tri = mesh.triangle(t);
+      float s = static_cast<float>(rng.uniform()), r = static_cast<float>(rng.uniform());
+      if (s + r > 1.0f) s = 1.0f - s, r = 1.0f - r;
+      const Vec3 p = tri.v0 + (tri.v1 - tri.v0) * s + (tri.v2 - tri.v0) * r;
+      Vec3 n = cross(tri.v1 - tri.v0, tri.v2 - tri.v0);
+      const float len = length(n);
+      if (!(len > 0.0f)) continue;
+      n = n * (1.0f / len);
+      if (dot(n, light - p) < 0.0f) n = n * -1.0f;
+      const Vec3 o = p + n * (1e-4f * length(e));
+      rays.push_back({o, light - o, 0.0f, 1.0f});
+      rays.push_back({p, light - p, 0.0f, 1.0f});  // on the surface: hits its own triangle at t ~ 0
+    }
+    check_all_kernels<T::W>(scene, rays);
+  }
+}
+
 TEST_CASE_TEMPLATE("ray kernels: hits exactly at tmin and tmax, rays starting on the surface", T, Width<4>, Width<8>) {
   const Mesh mesh = test::sphere(16, 24, 1.0f, {}, 0.05f, 3);
   const Scene scene = build_bvh<T::W>(mesh);

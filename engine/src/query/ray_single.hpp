@@ -4,8 +4,12 @@
 // Each step tests all W children of a node at once (ray_node_test.hpp). Closest hit: the children hit are ordered
 // by entry distance and pushed far to near with that distance, so a popped entry farther than the current hit is
 // skipped (Embree kernels/bvh/bvh_traverser1.h; pbrt-v4 BVHAggregate::Intersect is the scalar shape). Fast paths:
-// no child hit (pop) and exactly one (descend, no push). Any hit: no sorting, exit at the first hit. A pushed child
-// is prefetched (its node, or its leaf's first lines), so its load overlaps the work on the nearer subtree.
+// no child hit (pop) and exactly one (descend, no push). Any hit: exit at the first hit, visiting the children
+// FARTHEST first. Measured (BVH8, 2^16 bench rays; blocks tested per ray, nearest-first / lane order / farthest
+// first): shadow rays sphere20k 4.60 / 4.56 / 3.27, armadillo 4.51 / 4.42 / 2.78; random rays sphere20k 1.69 /
+// 1.75 / 1.73, armadillo 0.91 / 0.98 / 0.94. A ray leaving a surface (shadow, occlusion rays) first meets the
+// boxes around its own origin, whose triangles it cannot hit; the far boxes are where an occluder is. A pushed
+// child is prefetched (its node, or its leaf's first lines), so its load overlaps the work on the other subtree.
 // Leaves are intersected W triangles at a time (watertight_simd.hpp).
 //
 // Ties: a hit replaces the current one when t is smaller, or equal with a smaller prim id -- the naive baseline's
@@ -34,12 +38,14 @@ inline constexpr int stack_capacity = 128 * (W - 1) + W;
 
 namespace single_detail {
 
-/// Sorts stack[begin, end) so the nearest entry ends on top (descending t). Insertion sort: n <= W <= 8.
-inline void sort_far_to_near(StackEntry* first, StackEntry* last) {
+/// Sorts stack[first, last) so the entry to visit next ends on top: the nearest (descending t) when NearestOnTop,
+/// else the farthest (ascending t). Insertion sort: n <= W <= 8.
+template <bool NearestOnTop>
+inline void sort_for_pop(StackEntry* first, StackEntry* last) {
   for (StackEntry* i = first + 1; i < last; ++i) {
     const StackEntry e = *i;
     StackEntry* j = i;
-    for (; j > first && (j - 1)->t < e.t; --j) *j = *(j - 1);
+    for (; j > first && (NearestOnTop ? (j - 1)->t < e.t : (j - 1)->t > e.t); --j) *j = *(j - 1);
     *j = e;
   }
 }
@@ -117,12 +123,12 @@ TracePass trace1_pass(const BvhArrays<W>& bvh, const NodeRayV<W>& nr, LazyWatert
         store<W>(tn, tnear);
         const int second = first_bit(mask);
         mask = clear_first(mask);
-        if (mask == 0) {  // two children: push the farther, descend into the nearer
-          const bool swap = !AnyHit && tn[second] < tn[first];
-          const int near = swap ? second : first, far = swap ? first : second;
-          stack[sp++] = {node.child[far], tn[far]};
-          single_detail::prefetch_child<W>(nodes, blocks, node.child[far]);
-          cur = node.child[near];
+        if (mask == 0) {  // two children: descend into the nearer (any hit: the farther), push the other
+          const bool swap = AnyHit ? tn[second] > tn[first] : tn[second] < tn[first];
+          const int next = swap ? second : first, later = swap ? first : second;
+          stack[sp++] = {node.child[later], tn[later]};
+          single_detail::prefetch_child<W>(nodes, blocks, node.child[later]);
+          cur = node.child[next];
           continue;
         }
         StackEntry* base = stack + sp;
@@ -135,7 +141,7 @@ TracePass trace1_pass(const BvhArrays<W>& bvh, const NodeRayV<W>& nr, LazyWatert
           stack[sp++] = {node.child[i], tn[i]};
           single_detail::prefetch_child<W>(nodes, blocks, node.child[i]);
         }
-        if constexpr (!AnyHit) single_detail::sort_far_to_near(base, stack + sp);
+        single_detail::sort_for_pop<!AnyHit>(base, stack + sp);
         cur = stack[--sp].ref;
         continue;
       }
