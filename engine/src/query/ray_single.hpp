@@ -4,11 +4,12 @@
 // Each step tests all W children of a node at once (ray_node_test.hpp). Closest hit: the children hit are ordered
 // by entry distance and pushed far to near with that distance, so a popped entry farther than the current hit is
 // skipped (Embree kernels/bvh/bvh_traverser1.h; pbrt-v4 BVHAggregate::Intersect is the scalar shape). Fast paths:
-// no child hit (pop) and exactly one (descend, no push). Any hit: exit at the first hit, visiting the children
-// FARTHEST first. Measured (BVH8, 2^16 bench rays; blocks tested per ray, nearest-first / lane order / farthest
-// first): shadow rays sphere20k 4.60 / 4.56 / 3.27, armadillo 4.51 / 4.42 / 2.78; random rays sphere20k 1.69 /
-// 1.75 / 1.73, armadillo 0.91 / 0.98 / 0.94. A ray leaving a surface (shadow, occlusion rays) first meets the
-// boxes around its own origin, whose triangles it cannot hit; the far boxes are where an occluder is. A pushed
+// no child hit (pop) and exactly one (descend, no push). Any hit: exit at the first hit, descending into the
+// FARTHEST child hit first (the others pushed unsorted). Measured (BVH8, 2^16 bench rays; blocks tested per ray,
+// lane order / all sorted farthest first / farthest only): shadow rays sphere20k 4.56 / 3.27 / 3.26, armadillo
+// 4.42 / 2.78 / 2.77; random rays sphere20k 1.75 / 1.73 / 1.76, armadillo 0.98 / 0.94 / 0.97 (the full sort costs
+// more time than it saves there). A ray leaving a surface (shadow, occlusion rays) first meets the boxes around
+// its own origin, whose triangles it cannot hit; the far boxes are where an occluder is. A pushed
 // child is prefetched (its node, or its leaf's first lines), so its load overlaps the work on the other subtree.
 // Leaves are intersected W triangles at a time (watertight_simd.hpp).
 //
@@ -38,16 +39,24 @@ inline constexpr int stack_capacity = 128 * (W - 1) + W;
 
 namespace single_detail {
 
-/// Sorts stack[first, last) so the entry to visit next ends on top: the nearest (descending t) when NearestOnTop,
-/// else the farthest (ascending t). Insertion sort: n <= W <= 8.
-template <bool NearestOnTop>
-inline void sort_for_pop(StackEntry* first, StackEntry* last) {
+/// Sorts stack[begin, end) so the nearest entry ends on top (descending t). Insertion sort: n <= W <= 8.
+inline void sort_far_to_near(StackEntry* first, StackEntry* last) {
   for (StackEntry* i = first + 1; i < last; ++i) {
     const StackEntry e = *i;
     StackEntry* j = i;
-    for (; j > first && (NearestOnTop ? (j - 1)->t < e.t : (j - 1)->t > e.t); --j) *j = *(j - 1);
+    for (; j > first && (j - 1)->t < e.t; --j) *j = *(j - 1);
     *j = e;
   }
+}
+
+/// The lane of `hit` (not empty) with the largest tnear (the lowest such lane on ties). Hit lanes are never NaN
+/// (their box test compared true); should none equal the maximum anyway, the lowest hit lane is returned.
+template <int W>
+[[gnu::always_inline]] inline int farthest_lane(const simd::vfloat<W>& tnear, std::uint32_t hit) {
+  using namespace simd;
+  const vfloat<W> t = select<W>(mask_from_bits<W>(hit), tnear, vfloat<W>(-inf));
+  const std::uint32_t at_max = movemask<W>(t == vfloat<W>(reduce_max<W>(t))) & hit;
+  return first_bit(at_max != 0 ? at_max : hit);
 }
 
 /// Closest hit among the lanes in h.mask, merged into `best` by the tie rule.
@@ -131,6 +140,19 @@ TracePass trace1_pass(const BvhArrays<W>& bvh, const NodeRayV<W>& nr, LazyWatert
           cur = node.child[next];
           continue;
         }
+        if constexpr (AnyHit) {
+          // Three or more: descend into the farthest, push the others unsorted (sorting them costs more time
+          // than the order saves on random rays; the farthest first is what pays on shadow rays).
+          const std::uint32_t hit = (1u << first) | (1u << second) | mask;
+          const int far = single_detail::farthest_lane<W>(tnear, hit);
+          for (std::uint32_t m = hit & ~(1u << far); m; m = clear_first(m)) {
+            const int i = first_bit(m);
+            stack[sp++] = {node.child[i], tn[i]};
+            single_detail::prefetch_child<W>(nodes, blocks, node.child[i]);
+          }
+          cur = node.child[far];
+          continue;
+        }
         StackEntry* base = stack + sp;
         stack[sp++] = {node.child[first], tn[first]};
         stack[sp++] = {node.child[second], tn[second]};
@@ -141,7 +163,7 @@ TracePass trace1_pass(const BvhArrays<W>& bvh, const NodeRayV<W>& nr, LazyWatert
           stack[sp++] = {node.child[i], tn[i]};
           single_detail::prefetch_child<W>(nodes, blocks, node.child[i]);
         }
-        single_detail::sort_for_pop<!AnyHit>(base, stack + sp);
+        single_detail::sort_far_to_near(base, stack + sp);
         cur = stack[--sp].ref;
         continue;
       }
