@@ -107,6 +107,7 @@ std::string add_embree_build(const std::string& scene, EmbreeQuality quality, in
       case_name("build", scene, quality == EmbreeQuality::high ? "embree.high" : "embree.medium", threads);
   add_case(name, [=](benchmark::State& st) {
     const BenchMesh& mesh = bench_mesh(scene);
+    prepare_embree_buffers(mesh);
     std::unique_ptr<EmbreeRef> built;
     const PeakMemory peak;
     for (auto _ : st) {

@@ -9,6 +9,7 @@
 // name with an optional _s<k> subdivision suffix; collide cases run on armadillo (and armadillo_s1 in full mode).
 // --quick (or MQ_BENCH_QUICK=1): small scenes, 2 iterations per case: the CI smoke test, well under a minute.
 // Exits 1 when a validation found more than F (default 0.01) of its sample disagreeing.
+#include <chrono>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
@@ -18,6 +19,7 @@
 #include <string>
 #include <thread>
 
+#include <sys/mman.h>
 #include <unistd.h>
 
 #include "bench_cases.hpp"
@@ -76,6 +78,23 @@ void register_all(const std::string& scene_list) {
   }
 }
 
+/// Touches `bytes` of fresh anonymous memory once (huge pages where offered) and returns it. On the project's VM
+/// the first touch of guest memory that the host has not backed yet costs ~10x a later touch (measured: 0.6 GB/s
+/// the first time, 6.5 GB/s once backed), so without this the first big build of a run -- whichever library's it
+/// is -- pays a cost the later ones do not. Returns the seconds it took.
+double warm_guest_memory(std::size_t bytes) {
+  const auto start = std::chrono::steady_clock::now();
+  void* p = mmap(nullptr, bytes, PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS, -1, 0);
+  if (p == MAP_FAILED) return 0.0;
+#if defined(MADV_HUGEPAGE)
+  madvise(p, bytes, MADV_HUGEPAGE);
+#endif
+  auto* c = static_cast<volatile char*>(p);
+  for (std::size_t i = 0; i < bytes; i += 4096) c[i] = 1;
+  munmap(p, bytes);
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+}
+
 void reference_notices() {
 #if MQB_HAVE_EMBREE
   benchmark::AddCustomContext("embree", EmbreeRef::describe());
@@ -130,6 +149,14 @@ int main(int argc, char** argv) {
   benchmark::AddCustomContext("mode", config().quick ? "quick" : "full");
   reference_notices();
   register_all(scene_list);
+  // The 13M scene's builds allocate over a GiB each: back that memory once, before any case is timed.
+  if ((!config().quick && scene_list.empty()) || scene_list.find("_s4") != std::string::npos) {
+    const std::size_t warm = std::size_t{4} << 30;
+    const double seconds = warm_guest_memory(warm);
+    char line[160];
+    std::snprintf(line, sizeof line, "4 GiB of fresh memory touched once before the cases, in %.2f s", seconds);
+    benchmark::AddCustomContext("memory warm-up", line);
+  }
 
   RatioReporter reporter(isatty(fileno(stdout)) ? benchmark::ConsoleReporter::OO_ColorTabular
                                                  : benchmark::ConsoleReporter::OO_Tabular);

@@ -1,8 +1,11 @@
 #include "ref_embree.hpp"
 
 #include <atomic>
+#include <map>
+#include <mutex>
 #include <cstdio>
 #include <stdexcept>
+#include <vector>
 
 #include <embree3/rtcore.h>
 
@@ -90,7 +93,33 @@ bool closest_point_callback(RTCPointQueryFunctionArguments* args) {
   return false;
 }
 
+/// A mesh's vertices and indices in the layout Embree reads, padded for its 16-byte loads, made once per mesh and
+/// kept for the run, so every Embree build uses them in place (rtcSetSharedGeometryBuffer), as meshquery uses a
+/// Mesh made before its timed build: neither side's build time includes copying the caller's arrays.
+struct SharedBuffers {
+  std::vector<float> vertices;      // x y z per vertex, then 4 bytes of padding
+  std::vector<unsigned> indices;    // 3 per triangle, then 4 bytes of padding
+};
+
+const SharedBuffers& shared_buffers(const BenchMesh& mesh) {
+  static std::mutex mutex;
+  static std::map<const BenchMesh*, SharedBuffers> cache;
+  const std::lock_guard<std::mutex> lock(mutex);
+  SharedBuffers& b = cache[&mesh];
+  if (b.vertices.empty()) {
+    b.vertices.resize(3 * mesh.positions.size() + 1, 0.0f);
+    for (std::size_t i = 0; i < mesh.positions.size(); ++i)
+      b.vertices[3 * i] = mesh.positions[i].x, b.vertices[3 * i + 1] = mesh.positions[i].y,
+                     b.vertices[3 * i + 2] = mesh.positions[i].z;
+    b.indices.assign(mesh.indices.begin(), mesh.indices.end());
+    b.indices.push_back(0);
+  }
+  return b;
+}
+
 }  // namespace
+
+void prepare_embree_buffers(const BenchMesh& mesh) { shared_buffers(mesh); }
 
 struct EmbreeRef::Impl {
   RTCScene scene = nullptr;
@@ -107,14 +136,11 @@ EmbreeRef::EmbreeRef(const BenchMesh& mesh, EmbreeQuality quality, bool robust, 
     rtcSetSceneBuildQuality(scene, quality == EmbreeQuality::high ? RTC_BUILD_QUALITY_HIGH : RTC_BUILD_QUALITY_MEDIUM);
     RTCGeometry geom = rtcNewGeometry(device(), RTC_GEOMETRY_TYPE_TRIANGLE);
     rtcSetGeometryBuildQuality(geom, quality == EmbreeQuality::high ? RTC_BUILD_QUALITY_HIGH : RTC_BUILD_QUALITY_MEDIUM);
-    // Buffers Embree allocates itself are padded for its 16-byte vertex loads.
-    auto* v = static_cast<float*>(rtcSetNewGeometryBuffer(geom, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3,
-                                                          3 * sizeof(float), mesh.positions.size()));
-    for (std::size_t i = 0; i < mesh.positions.size(); ++i)
-      v[3 * i] = mesh.positions[i].x, v[3 * i + 1] = mesh.positions[i].y, v[3 * i + 2] = mesh.positions[i].z;
-    auto* idx = static_cast<unsigned*>(rtcSetNewGeometryBuffer(geom, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3,
-                                                               3 * sizeof(unsigned), mesh.triangle_count()));
-    for (std::size_t i = 0; i < mesh.indices.size(); ++i) idx[i] = mesh.indices[i];
+    const SharedBuffers& buffers = shared_buffers(mesh);
+    rtcSetSharedGeometryBuffer(geom, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3, buffers.vertices.data(), 0,
+                               3 * sizeof(float), mesh.positions.size());
+    rtcSetSharedGeometryBuffer(geom, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3, buffers.indices.data(), 0,
+                               3 * sizeof(unsigned), mesh.triangle_count());
     before = g_embree_bytes.load();
     rtcCommitGeometry(geom);
     rtcAttachGeometry(scene, geom);

@@ -14,6 +14,10 @@ namespace mqb {
 enum class EmbreeQuality { medium, high };
 
 /// One Embree scene holding one triangle geometry (the bench mesh, same prim ids).
+/// Makes (once per mesh, kept for the run) the padded vertex and index arrays every EmbreeRef of `mesh` shares with
+/// Embree (rtcSetSharedGeometryBuffer). Call before timing a build: the builds then include no copy of the mesh.
+void prepare_embree_buffers(const BenchMesh& mesh);
+
 class EmbreeRef {
  public:
   /// Builds with the given quality and RTC_SCENE_FLAG_ROBUST or default flags, on `threads` threads (a TBB arena:
