@@ -261,8 +261,17 @@ TEST_CASE_TEMPLATE("bvh build: deterministic across thread counts and runs", WT,
                    std::integral_constant<int, 8>) {
   constexpr int W = WT::value;
   // Large enough for parallel binning (>= 65536 references) and parallel subtree tasks.
+  // Two clusters of very different extent: the root's two children are both big enough to be split side by side,
+  // but the collapse then keeps opening the large cluster's descendants, so the small cluster is split ahead and
+  // left unopened -- and split again by its own subtree build (wide_builder.cpp, split_frontier).
+  std::vector<Vec3> clusters;
+  for (const Mesh& part : {test::random_soup(78, 6000, 100.0f, {}, 5.0f), test::random_soup(79, 3000, 0.01f, {500, 0, 0}, 0.001f)})
+    for (std::size_t t = 0; t < part.triangle_count(); ++t) {
+      const Triangle tri = part.triangle(t);
+      clusters.insert(clusters.end(), {tri.v0, tri.v1, tri.v2});
+    }
   const Mesh meshes[] = {test::random_soup(77, 150000, 1.0f, {}, 0.02f), test::sphere(200, 200, 1.0f, {}, 0.02f, 4),
-                         test::duplicates(70000)};
+                         test::duplicates(70000), Mesh::from_soup(clusters)};
   for (const Mesh& mesh : meshes) {
     BuildOptions one, two, all;
     one.threads = 1;

@@ -41,6 +41,7 @@ class WideBuilder {
   std::uint32_t build_node(const BuildRange& r, LocalTree<W>& out) const {
     // Collapse: open the inner child with the largest surface area (first on ties) until W children.
     BuildRange kids[W];
+    Opened opened[W];  // opened[i]: kids[i]'s split, when already made
     int count = 1;
     kids[0] = r;
     while (count < W) {
@@ -55,11 +56,12 @@ class WideBuilder {
         }
       }
       if (open < 0) break;
-      BuildRange left, right;
-      sah_.split(kids[open], left, right);
-      for (int i = count; i > open + 1; --i) kids[i] = kids[i - 1];
-      kids[open] = left;
-      kids[open + 1] = right;
+      if (!opened[open].done) split_frontier(kids, opened, count, open);
+      for (int i = count; i > open + 1; --i) kids[i] = kids[i - 1], opened[i] = opened[i - 1];
+      kids[open] = opened[open].left;
+      kids[open + 1] = opened[open].right;
+      opened[open] = Opened{};
+      opened[open + 1] = Opened{};
       ++count;
     }
 
@@ -112,6 +114,42 @@ class WideBuilder {
   }
 
  private:
+  /// A kid's split, made ahead of the collapse's choice (see split_frontier).
+  struct Opened {
+    bool done = false;
+    BuildRange left, right;
+  };
+
+  /// Splits kids[open], which the collapse opens next. In a parallel build, when the other unsplit inner kids are
+  /// big and the node still has room for all of them, they are split too, side by side: on a balanced tree the
+  /// collapse opens every one of them next (the root's 8-wide node is three binary levels), and splitting them one
+  /// after another left the second thread idle at the top of the tree, where every range is one task. The tree
+  /// does not change: a split depends only on the range's references as a set (binning merges exactly, the
+  /// partition is a function of each reference's side), and a kid split ahead but then left unopened is split
+  /// again by its own build_node, where partitioning the already partitioned range moves nothing and plans the
+  /// same children. Median splits are not made ahead: nth_element is not idempotent (a second call may permute
+  /// each side), so a kid split twice could end in a different order.
+  void split_frontier(BuildRange* kids, Opened* opened, int count, int open) const {
+    int todo[W];
+    int n = 0;
+    todo[n++] = open;
+    if (parallel_ && kids[open].size() >= parallel_task_threshold) {
+      for (int i = 0; i < count; ++i)
+        if (i != open && !opened[i].done && kids[i].split.kind == Split::sah &&
+            kids[i].size() >= parallel_task_threshold)
+          todo[n++] = i;
+      if (n > W - count) n = 1;  // room to open only some of them: which ones depends on their children's areas
+    }
+    if (n == 1) {
+      sah_.split(kids[open], opened[open].left, opened[open].right);
+    } else {
+      parallel_for(std::size_t(n), 1, [&](std::size_t b, std::size_t e) {
+        for (std::size_t j = b; j < e; ++j) sah_.split(kids[todo[j]], opened[todo[j]].left, opened[todo[j]].right);
+      });
+    }
+    for (int j = 0; j < n; ++j) opened[todo[j]].done = true;
+  }
+
   const BinnedSah& sah_;
   bool parallel_;
 };
