@@ -116,16 +116,15 @@ std::uint32_t intersect_leaf_packet(const TriangleBlock<W>* blocks, std::uint32_
         const vf U = watertight_detail::edge<L>(x[2], y[2], x[1], y[1], certain);
         const vf V = watertight_detail::edge<L>(x[0], y[0], x[2], y[2], certain);
         const vf Wt = watertight_detail::edge<L>(x[1], y[1], x[0], y[0], certain);
-        const vmask<L> any_neg = (U < zero) | (V < zero) | (Wt < zero);
-        const vmask<L> any_pos = (U > zero) | (V > zero) | (Wt > zero);
-        const vmask<L> same_sign = certain & ~(any_neg & any_pos);
-        const std::uint32_t redo = lanes & ~movemask<L>(certain);
-        if (((movemask<L>(same_sign) & lanes) | redo) == 0) continue;  // the common case: every ray passes beside
+        const std::uint32_t certain_bits = movemask<L>(certain);
+        const std::uint32_t same_sign = lanes & certain_bits & ~watertight_detail::mixed_signs<L>(U, V, Wt);
+        const std::uint32_t redo = lanes & ~certain_bits;
+        if ((same_sign | redo) == 0) continue;  // the common case: every ray passes beside
         const vf det = U + V + Wt;
         const vf T = tr.sz[c] * (U * z[0] + V * z[1] + Wt * z[2]);
         const vf t = T / det;
         const vf tf = load<L>(tfar + c * L);
-        std::uint32_t hit = lanes & movemask<L>(same_sign & (det != zero) & (t >= tr.tmin[c]) & (t <= tf));
+        std::uint32_t hit = same_sign & movemask<L>((det != zero) & (t >= tr.tmin[c]) & (t <= tf));
         alignas(64) float ts[L], us[L], vs[L], ds[L];
         store<L>(ts, t), store<L>(us, V), store<L>(vs, Wt), store<L>(ds, det);
         for (std::uint32_t r = redo; r; r = clear_first(r)) {  // rare: decided by the scalar reference

@@ -116,6 +116,14 @@ inline simd::vfloat<W> edge(const simd::vfloat<W>& px, const simd::vfloat<W>& py
   return e;
 }
 
+/// Bit i set <=> the sign bits of U, V, W differ in lane i. On the lanes where all three are `certain` (edge()),
+/// this is exactly the reference's mixed-sign test (some < 0 and some > 0): a certain edge value is finite and
+/// nonzero (|e| > FLT_MIN; NaN and inf fail the bound), so its sign bit is its sign. 3 operations instead of 12.
+template <int W>
+inline std::uint32_t mixed_signs(const simd::vfloat<W>& U, const simd::vfloat<W>& V, const simd::vfloat<W>& Wt) {
+  return simd::sign_bits<W>((U ^ V) | (U ^ Wt));
+}
+
 }  // namespace watertight_detail
 
 /// Intersects the ray with the W triangles of `block` for t in [w.tmin, tmax] (inclusive); padding lanes
@@ -139,18 +147,17 @@ template <int W, bool AnyHit = false, bool Careful = true>
   const vf U = watertight_detail::edge<W>(cx, cy, bx, by, certain);  // weight of v0
   const vf V = watertight_detail::edge<W>(ax, ay, cx, cy, certain);  // weight of v1
   const vf Wt = watertight_detail::edge<W>(bx, by, ax, ay, certain);  // weight of v2
-  const vf zero(0.0f);
-  const vmask<W> any_neg = (U < zero) | (V < zero) | (Wt < zero);
-  const vmask<W> any_pos = (U > zero) | (V > zero) | (Wt > zero);
-  const vmask<W> same_sign = certain & ~(any_neg & any_pos);
-  std::uint32_t redo = movemask<W>(valid) & ~movemask<W>(certain);
+  const std::uint32_t certain_bits = movemask<W>(certain);
+  const std::uint32_t same_sign = certain_bits & ~watertight_detail::mixed_signs<W>(U, V, Wt);
+  std::uint32_t redo = movemask<W>(valid) & ~certain_bits;
   BlockHits<W> out;
-  if ((movemask<W>(same_sign) | redo) == 0) return out;  // the common case: the ray passes beside all W
+  if ((same_sign | redo) == 0) return out;  // the common case: the ray passes beside all W
 
+  const vf zero(0.0f);
   const vf det = U + V + Wt;
   const vf T = r.sz * (U * az + V * bz + Wt * cz);
   const vf t = T / det;
-  out.mask = movemask<W>(same_sign & (det != zero) & (t >= r.tmin) & (t <= vf(tmax)));
+  out.mask = same_sign & movemask<W>((det != zero) & (t >= r.tmin) & (t <= vf(tmax)));
   if constexpr (AnyHit) {
     if (out.mask) return out;
   } else {
