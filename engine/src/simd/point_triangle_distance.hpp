@@ -65,51 +65,79 @@ inline simd::vfloat<W> point_triangle_box_distance2(const TriangleBlock<W>& b, V
          gap2(V(p.z), load<W>(b.v0_z), load<W>(b.v1_z), load<W>(b.v2_z));
 }
 
+namespace lanes {
+/// The body of point_triangle_distance2 on one scale: the differences are multiplied by s first when Scaled.
+/// Each edge (its side test, its segment distance) is finished before the next one's differences are formed, so few
+/// vectors are live at once (the version that formed all 18 differences first spilled a third of its instructions).
+template <int W, bool Scaled>
+inline simd::vfloat<W> triangle_distance2_at_scale(const TriangleBlock<W>& b, const simd::vfloat<W>& px,
+                                                   const simd::vfloat<W>& py, const simd::vfloat<W>& pz,
+                                                   simd::vfloat<W> abx, simd::vfloat<W> aby, simd::vfloat<W> abz,
+                                                   simd::vfloat<W> cax, simd::vfloat<W> cay, simd::vfloat<W> caz,
+                                                   simd::vfloat<W> apx, simd::vfloat<W> apy, simd::vfloat<W> apz,
+                                                   const simd::vfloat<W>& s) {
+  using V = simd::vfloat<W>;
+  using simd::load;
+  const V zero(0.0f), one(1.0f);
+  if constexpr (Scaled) {
+    abx = abx * s, aby = aby * s, abz = abz * s, cax = cax * s, cay = cay * s, caz = caz * s;
+    apx = apx * s, apy = apy * s, apz = apz * s;
+  }
+  auto scaled = [&](const V& v) {
+    if constexpr (Scaled) return v * s;
+    return v;
+  };
+  // The plane, where p projects inside: n = ab x ac; inside <=> p is left of all three edges about n.
+  const V nx = abz * cay - aby * caz, ny = abx * caz - abz * cax, nz = aby * cax - abx * cay;
+  const V nn = nx * nx + ny * ny + nz * nz;
+  const V pn = apx * nx + apy * ny + apz * nz;
+  // Edge ab.
+  const V s1 = nx * (aby * apz - abz * apy) + ny * (abz * apx - abx * apz) + nz * (abx * apy - aby * apx);
+  V e = segment_distance2<W>(apx, apy, apz, abx, aby, abz);
+  // Edge bc.
+  {
+    const V bx = load<W>(b.v1_x), by = load<W>(b.v1_y), bz = load<W>(b.v1_z);
+    const V bcx = scaled(load<W>(b.v2_x) - bx), bcy = scaled(load<W>(b.v2_y) - by), bcz = scaled(load<W>(b.v2_z) - bz);
+    const V bpx = scaled(px - bx), bpy = scaled(py - by), bpz = scaled(pz - bz);
+    const V s2 = nx * (bcy * bpz - bcz * bpy) + ny * (bcz * bpx - bcx * bpz) + nz * (bcx * bpy - bcy * bpx);
+    e = simd::min<W>(e, segment_distance2<W>(bpx, bpy, bpz, bcx, bcy, bcz));
+    // Edge ca.
+    const V cpx = scaled(px - load<W>(b.v2_x)), cpy = scaled(py - load<W>(b.v2_y)), cpz = scaled(pz - load<W>(b.v2_z));
+    const V s3 = nx * (cay * cpz - caz * cpy) + ny * (caz * cpx - cax * cpz) + nz * (cax * cpy - cay * cpx);
+    e = simd::min<W>(e, segment_distance2<W>(cpx, cpy, cpz, cax, cay, caz));
+    const auto inside = (nn > zero) & (s1 >= zero) & (s2 >= zero) & (s3 >= zero);
+    const V plane = (pn * pn) / simd::select<W>(inside, nn, one);
+    return simd::select<W>(inside, simd::min<W>(plane, e), e);
+  }
+}
+}  // namespace lanes
+
 /// Lane i: squared distance from p to triangle i of the block (padding lanes: their copied lane-0 triangle).
+/// Always inlined: GCC kept it out of line in the closest-point leaf test, which then paid a call and reloaded the
+/// block (armadillo, 8192 uniform points, callgrind: -3% instructions per query inlined).
 template <int W>
-inline simd::vfloat<W> point_triangle_distance2(const TriangleBlock<W>& b, Vec3 p) {
+[[gnu::always_inline]] inline simd::vfloat<W> point_triangle_distance2(const TriangleBlock<W>& b, Vec3 p) {
   using V = simd::vfloat<W>;
   using simd::abs;
   using simd::load;
   using simd::max;
-  const V px(p.x), py(p.y), pz(p.z), zero(0.0f), one(1.0f);
+  const V px(p.x), py(p.y), pz(p.z), one(1.0f);
   const V ax = load<W>(b.v0_x), ay = load<W>(b.v0_y), az = load<W>(b.v0_z);
-  const V bx = load<W>(b.v1_x), by = load<W>(b.v1_y), bz = load<W>(b.v1_z);
-  const V cx = load<W>(b.v2_x), cy = load<W>(b.v2_y), cz = load<W>(b.v2_z);
-  V abx = bx - ax, aby = by - ay, abz = bz - az;
-  V bcx = cx - bx, bcy = cy - by, bcz = cz - bz;
-  V cax = ax - cx, cay = ay - cy, caz = az - cz;
-  V apx = px - ax, apy = py - ay, apz = pz - az;
-  V bpx = px - bx, bpy = py - by, bpz = pz - bz;
-  V cpx = px - cx, cpy = py - cy, cpz = pz - cz;
+  const V abx = load<W>(b.v1_x) - ax, aby = load<W>(b.v1_y) - ay, abz = load<W>(b.v1_z) - az;
+  const V cax = ax - load<W>(b.v2_x), cay = ay - load<W>(b.v2_y), caz = az - load<W>(b.v2_z);
+  const V apx = px - ax, apy = py - ay, apz = pz - az;
   // Lanes whose differences are not all within [2^-16, 2^16] of unit size (the degree-6 plane terms would leave
   // float's range) are scaled by s = 2^-e, their largest difference then in [1, 4). Exact (a power of two), so
   // lanes in range give bitwise the same result scaled or not, and the rare scaled path only costs when taken.
   const V big = max<W>(max<W>(max<W>(max<W>(abs<W>(abx), abs<W>(aby)), max<W>(abs<W>(abz), abs<W>(cax))),
                               max<W>(max<W>(abs<W>(cay), abs<W>(caz)), max<W>(abs<W>(apx), abs<W>(apy)))),
                        abs<W>(apz));
-  V inv(1.0f);
-  if (simd::movemask<W>((big > V(65536.0f)) | (big < V(1.0f / 65536.0f))) != 0) {
-    const V s = lanes::inverse_power_of_two<W>(big);
-    inv = one / s;
-    abx = abx * s, aby = aby * s, abz = abz * s, bcx = bcx * s, bcy = bcy * s, bcz = bcz * s;
-    cax = cax * s, cay = cay * s, caz = caz * s, apx = apx * s, apy = apy * s, apz = apz * s;
-    bpx = bpx * s, bpy = bpy * s, bpz = bpz * s, cpx = cpx * s, cpy = cpy * s, cpz = cpz * s;
-  }
-  // The three edges.
-  const V e = simd::min<W>(simd::min<W>(lanes::segment_distance2<W>(apx, apy, apz, abx, aby, abz),
-                                        lanes::segment_distance2<W>(bpx, bpy, bpz, bcx, bcy, bcz)),
-                           lanes::segment_distance2<W>(cpx, cpy, cpz, cax, cay, caz));
-  // The plane, where p projects inside: n = ab x ac; inside <=> p is left of all three edges about n.
-  const V nx = abz * cay - aby * caz, ny = abx * caz - abz * cax, nz = aby * cax - abx * cay;
-  const V nn = nx * nx + ny * ny + nz * nz;
-  const V s1 = nx * (aby * apz - abz * apy) + ny * (abz * apx - abx * apz) + nz * (abx * apy - aby * apx);
-  const V s2 = nx * (bcy * bpz - bcz * bpy) + ny * (bcz * bpx - bcx * bpz) + nz * (bcx * bpy - bcy * bpx);
-  const V s3 = nx * (cay * cpz - caz * cpy) + ny * (caz * cpx - cax * cpz) + nz * (cax * cpy - cay * cpx);
-  const V pn = apx * nx + apy * ny + apz * nz;
-  const auto inside = (nn > zero) & (s1 >= zero) & (s2 >= zero) & (s3 >= zero);
-  const V plane = (pn * pn) / simd::select<W>(inside, nn, one);
-  const V d2 = simd::select<W>(inside, simd::min<W>(plane, e), e);
+  if (simd::movemask<W>((big > V(65536.0f)) | (big < V(1.0f / 65536.0f))) == 0)
+    return lanes::triangle_distance2_at_scale<W, false>(b, px, py, pz, abx, aby, abz, cax, cay, caz, apx, apy, apz,
+                                                        one);
+  const V s = lanes::inverse_power_of_two<W>(big);
+  const V inv = one / s;
+  const V d2 = lanes::triangle_distance2_at_scale<W, true>(b, px, py, pz, abx, aby, abz, cax, cay, caz, apx, apy, apz, s);
   // Back to the input scale: d2 / s^2, in two exact steps (1/s^2 alone may not be representable).
   return d2 * inv * inv;
 }
