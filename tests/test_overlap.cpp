@@ -10,6 +10,7 @@
 
 #include "meshquery/meshquery.hpp"
 #include "query/overlap_connectivity.hpp"
+#include "query/overlap_plane_filter.hpp"
 #include "support/scenes.hpp"
 
 namespace {
@@ -96,6 +97,64 @@ TEST_CASE_TEMPLATE("overlap: collide equals brute force pair by pair", T, Width<
       }
     }
   }
+}
+
+TEST_CASE("overlap: the plane-side prefilter only rejects pairs the exact test rejects") {
+  // plane_separated(a, b) must imply !triangles_intersect(a, b): checked on random pairs at every scale, and on
+  // the hard cases of the error bound (corners a hair off the other plane, shared corners and edges, coplanar and
+  // degenerate triangles); it must also reject most clearly separated pairs, or it would be useless.
+  mq::test::Rng rng(11);
+  long rejected = 0, separated_far = 0, far = 0, intersecting = 0;
+  for (float scale : {1e-30f, 1e-12f, 1e-3f, 1.0f, 1e3f, 1e9f, 1e18f}) {
+    for (float offset : {0.0f, 1e3f}) {
+      CAPTURE(scale);
+      CAPTURE(offset);
+      const Vec3 o{offset * scale, -0.5f * offset * scale, 0.25f * offset * scale};
+      auto corner = [&] { return o + Vec3{rng.uniform(-1, 1), rng.uniform(-1, 1), rng.uniform(-1, 1)} * scale; };
+      for (int trial = 0; trial < 4000; ++trial) {
+        Triangle a{corner(), corner(), corner()}, b{corner(), corner(), corner()};
+        const int kind = int(rng.below(8));
+        // q moved by h along a's unit normal (the normal in double: it under- or overflows float at the extremes)
+        auto lift = [&](Vec3 q, float h) {
+          const double ux = double(a.v1.x) - a.v0.x, uy = double(a.v1.y) - a.v0.y, uz = double(a.v1.z) - a.v0.z;
+          const double vx = double(a.v2.x) - a.v0.x, vy = double(a.v2.y) - a.v0.y, vz = double(a.v2.z) - a.v0.z;
+          const double nx = uy * vz - uz * vy, ny = uz * vx - ux * vz, nz = ux * vy - uy * vx;
+          const double len = std::sqrt(nx * nx + ny * ny + nz * nz);
+          if (!(len > 0.0)) return q;
+          return Vec3{float(q.x + nx / len * h), float(q.y + ny / len * h), float(q.z + nz / len * h)};
+        };
+        if (kind == 1) {  // b's corners a few ulp-ish off a's plane, on one side
+          for (Vec3* q : {&b.v0, &b.v1, &b.v2}) {
+            const Vec3 in = a.v0 + (a.v1 - a.v0) * rng.uniform(-1, 2) + (a.v2 - a.v0) * rng.uniform(-1, 2);
+            *q = lift(in, scale * 1e-6f * rng.uniform(0, 1));
+          }
+        }
+        if (kind == 2) b.v0 = a.v1;                      // a shared corner
+        if (kind == 3) b.v0 = a.v1, b.v1 = a.v2;         // a shared edge
+        if (kind == 4) b = {a.v0, a.v1, lift(a.v2, scale * 1e-7f)};  // nearly the same triangle
+        if (kind == 5) a.v2 = a.v0 + (a.v1 - a.v0) * 0.5f;  // a collinear (degenerate) triangle
+        if (kind == 7) a.v0.z = a.v1.z = a.v2.z = b.v0.z = b.v1.z = b.v2.z = o.z;  // coplanar (exactly)
+        if (kind == 6) {  // b entirely on one side, far: must be rejected
+          const float h = scale * rng.uniform(0.5f, 2.0f);
+          b = {lift(a.v0, h) + (b.v0 - o) * 0.1f, lift(a.v1, h) + (b.v1 - o) * 0.1f, lift(a.v2, h) + (b.v2 - o) * 0.1f};
+        }
+        const bool exact = triangles_intersect(a.v0, a.v1, a.v2, b.v0, b.v1, b.v2);
+        const bool cut = detail::plane_separated(a, b);
+        intersecting += exact;
+        if (cut) {
+          ++rejected;
+          CHECK_FALSE(exact);
+        }
+        if (kind == 6 && !exact) {
+          ++far;
+          separated_far += cut;
+        }
+      }
+    }
+  }
+  CHECK(intersecting > 1000);
+  CHECK(rejected > 20000);
+  CHECK(separated_far > far * 9 / 10);
 }
 
 TEST_CASE_TEMPLATE("overlap: touching, coplanar, identical and far meshes", T, Width<4>, Width<8>) {

@@ -8,6 +8,7 @@
 #include "bvh/bvh_scene.hpp"
 #include "query/overlap_connectivity.hpp"
 #include "query/overlap_leaves.hpp"
+#include "query/overlap_plane_filter.hpp"
 #include "meshquery/geometry.hpp"
 #include "query/overlap_traversal.hpp"
 
@@ -181,8 +182,10 @@ decltype(auto) with_widths(const BvhOf& a, const BvhOf& b, Fn&& fn) {
   return fn(*a.w8, *b.w8);
 }
 
-/// The exact triangle-triangle test (touching counts).
+/// The exact triangle-triangle test (touching counts), behind the proven plane-side rejection
+/// (query/overlap_plane_filter.hpp) that answers most box-overlapping pairs without an exact predicate.
 bool plain_test(std::uint32_t, std::uint32_t, const Triangle& ta, const Triangle& tb) {
+  if (detail::plane_separated(ta, tb)) return false;
   return triangles_intersect(ta.v0, ta.v1, ta.v2, tb.v0, tb.v1, tb.v2);
 }
 
