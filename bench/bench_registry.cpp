@@ -72,7 +72,18 @@ void RatioReporter::ReportRuns(const std::vector<Run>& reports) {
       std::snprintf(buf, sizeof buf, "%s%s %.4g", res.counters.empty() ? "" : ", ", key.c_str(), counter.value);
       res.counters += buf;
     }
-    results_.push_back(std::move(res));
+    // Repetitions (--benchmark_repetitions, ideally with --benchmark_enable_random_interleaving) of a case are
+    // folded into one result: the fastest repetition, for meshquery and the references alike.
+    res.runs = 1;
+    auto same = std::find_if(results_.begin(), results_.end(), [&](const Result& x) { return x.name == res.name; });
+    if (same == results_.end()) {
+      results_.push_back(std::move(res));
+    } else if (res.ok && (!same->ok || res.seconds < same->seconds)) {
+      res.runs = same->runs + 1;
+      *same = std::move(res);
+    } else {
+      ++same->runs;
+    }
   }
 }
 

@@ -47,7 +47,8 @@ class RatioReporter : public benchmark::ConsoleReporter {
  private:
   struct Result {
     std::string name;
-    double seconds = 0;  // wall time per iteration
+    double seconds = 0;  // wall time per iteration (with --benchmark_repetitions: the fastest repetition's)
+    int runs = 0;        // repetitions seen
     bool ok = false;
     std::string error;
     std::string counters;  // "Mrays/s 9.3, ..." as reported

@@ -17,7 +17,15 @@ started="$(date -u '+%Y-%m-%d %H:%M UTC')"
 cmd="tools/run.sh bench-report$(printf ' %q' "$@")"
 [ $# -eq 0 ] && cmd="tools/run.sh bench-report"
 mode=full
-for a in "$@"; do [ "$a" = --quick ] && mode="quick (CI-sized: small scenes, 2 iterations per case)"; done
+reps=""
+interleaved=""
+for a in "$@"; do
+  [ "$a" = --quick ] && mode="quick (CI-sized: small scenes, 2 iterations per case)"
+  case "$a" in
+    --benchmark_repetitions=*) reps="${a#--benchmark_repetitions=}" ;;
+    --benchmark_enable_random_interleaving=true) interleaved="; repetitions of all cases run in random order, so slow drift of the machine's load spreads over every case" ;;
+  esac
+done
 
 # Sample the 1-minute load average while the bench runs (2 cores: above ~2 means other work competed with it).
 ( while :; do cut -d' ' -f1 /proc/loadavg >> "$out/load.txt"; sleep 15; done ) &
@@ -58,6 +66,10 @@ isa="$(grep -o -w -E 'avx512f|avx2' /proc/cpuinfo | sort -u | tr '\n' ' ')"
   echo "  the run: $load_during (2 cores: a load above 2 means other processes competed with the bench)"
   echo "- Speedup = reference wall time / meshquery wall time for the same queries on the same thread count in"
   echo "  the same process (> 1: meshquery faster). Targets are the issues' goals."
+  if [ -n "$reps" ]; then
+    echo "- Each time is the fastest of $reps repetitions (per repetition: the mean over its iterations), for meshquery"
+    echo "  and the references alike$interleaved."
+  fi
   echo
   echo "$plot_line"
   echo
