@@ -30,8 +30,6 @@ struct ChunkResult {
 
 }  // namespace
 
-bool is_buildable(const Triangle& t) { return is_usable(t.v0) && is_usable(t.v1) && is_usable(t.v2); }
-
 PrimRefs compute_prim_refs(const Mesh& mesh) {
   const std::size_t n = mesh.triangle_count();
   const std::size_t chunks = (n + chunk_size - 1) / chunk_size;

@@ -1,5 +1,6 @@
 #pragma once
 // Build input: one 32-byte reference (box + triangle id) per usable triangle, partitioned in place by the builder.
+#include <cmath>
 #include <cstdint>
 #include <cstring>
 #include <vector>
@@ -14,7 +15,13 @@ namespace mq::detail {
 /// never hits and never enlarges a box (the same rule as Mesh::is_finite_triangle and the naive baseline). Every
 /// finite coordinate, up to +-FLT_MAX, is built correctly: centroids are halved before adding, and extents and
 /// areas that could overflow float are computed in double.
-bool is_buildable(const Triangle& t);
+/// Branch-free (nine comparisons combined with `&`; NaN compares false): the builder tests every triangle.
+inline bool is_buildable(const Triangle& t) {
+  const float m = max_coordinate;
+  return (std::fabs(t.v0.x) <= m) & (std::fabs(t.v0.y) <= m) & (std::fabs(t.v0.z) <= m) & (std::fabs(t.v1.x) <= m) &
+         (std::fabs(t.v1.y) <= m) & (std::fabs(t.v1.z) <= m) & (std::fabs(t.v2.x) <= m) & (std::fabs(t.v2.y) <= m) &
+         (std::fabs(t.v2.z) <= m);
+}
 
 /// A triangle's box with its id stored in the bits of lo[3] (Embree's PrimRef trick: one array to partition).
 /// Only min/max ever touch lane 3, never arithmetic, so the id bits cannot cause denormal slow paths.

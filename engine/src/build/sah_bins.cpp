@@ -140,14 +140,21 @@ bool sweep(const Bins& bins, const bool* splittable, int nb, double ci, int bloc
       const std::uint64_t keep = std::uint64_t{0} - std::uint64_t((bins.count[a][k] != 0) & (right_count[a][k + 1] != 0));
       cost[k] = std::bit_cast<double>((std::bit_cast<std::uint64_t>(c) & keep) | (inf_bits & ~keep));
     }
-    int best_k = -1;
-    double axis_best = best_cost;
-    for (int k = 0; k < nb - 1; ++k) {
-      const bool better = cost[k] < axis_best;
-      axis_best = better ? cost[k] : axis_best;
-      best_k = better ? k : best_k;
-    }
-    if (best_k >= 0) {
+    // The first plane with the axis's lowest cost, taken when strictly below best_cost (ties keep the earlier
+    // axis). The minimum over four independent chains first, then the first plane equal to it: the same plane as a
+    // running `cost[k] < best` scan, without that scan's loop-carried compare-and-select chain (the hottest part of
+    // the sweep). Costs are finite or +inf, never NaN; NaN would be skipped by both forms anyway.
+    const int planes = nb - 1, padded4 = (planes + 3) & ~3;
+    for (int k = planes; k < padded4; ++k) cost[k] = std::numeric_limits<double>::infinity();
+    double m[4];
+    for (int j = 0; j < 4; ++j) m[j] = std::numeric_limits<double>::infinity();
+    for (int k = 0; k < padded4; k += 4)
+      for (int j = 0; j < 4; ++j) m[j] = cost[k + j] < m[j] ? cost[k + j] : m[j];
+    const double m01 = m[1] < m[0] ? m[1] : m[0], m23 = m[3] < m[2] ? m[3] : m[2];
+    const double axis_best = m23 < m01 ? m23 : m01;
+    if (axis_best < best_cost) {
+      int best_k = 0;
+      while (!(cost[best_k] == axis_best)) ++best_k;
       best_cost = axis_best;
       best.kind = Split::sah;
       best.axis = a;

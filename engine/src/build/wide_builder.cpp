@@ -1,11 +1,13 @@
 #include "build/wide_builder.hpp"
 
+#include <cstddef>
 #include <cstring>
 #include <memory>
 #include <string>
 
 #include "build/executor.hpp"
 #include "build/local_tree.hpp"
+#include "simd/vfloat.hpp"
 
 namespace mq::detail {
 namespace {
@@ -156,14 +158,31 @@ class WideBuilder {
 
 template <int W>
 void fill_block(TriangleBlock<W>& b, const Mesh& mesh, const PrimRef* refs, std::uint32_t count) {
-  for (std::uint32_t l = 0; l < W; ++l) {
-    // Padding lanes repeat lane 0's (finite) vertices with an invalid id.
-    const std::uint32_t prim = l < count ? refs[l].id() : invalid_prim;
-    const Triangle t = mesh.triangle(refs[l < count ? l : 0].id());
-    b.v0_x[l] = t.v0.x, b.v0_y[l] = t.v0.y, b.v0_z[l] = t.v0.z;
-    b.v1_x[l] = t.v1.x, b.v1_y[l] = t.v1.y, b.v1_z[l] = t.v1.z;
-    b.v2_x[l] = t.v2.x, b.v2_y[l] = t.v2.y, b.v2_z[l] = t.v2.z;
-    b.prim[l] = prim;
+  if constexpr (W == 8) {
+    // The eight triangles' first eight corner coordinates (v0 xyz, v1 xyz, v2 xy) as records, transposed at once
+    // into the block's first eight arrays (v0_x .. v2_y, consecutive); v2_z lane by lane. The same values as a
+    // lane-by-lane copy, with 8 vector stores instead of 64 scalar ones.
+    static_assert(offsetof(TriangleBlock<8>, v2_y) == 7 * 8 * sizeof(float));
+    alignas(32) float rec[8][8];
+    for (std::uint32_t l = 0; l < 8; ++l) {
+      const Triangle t = mesh.triangle(refs[l < count ? l : 0].id());
+      float* r = rec[l];
+      r[0] = t.v0.x, r[1] = t.v0.y, r[2] = t.v0.z, r[3] = t.v1.x, r[4] = t.v1.y, r[5] = t.v1.z;
+      r[6] = t.v2.x, r[7] = t.v2.y;
+      b.v2_z[l] = t.v2.z;
+      b.prim[l] = l < count ? refs[l].id() : invalid_prim;
+    }
+    simd::transpose_8x8(rec[0], b.v0_x, 8);
+  } else {
+    for (std::uint32_t l = 0; l < W; ++l) {
+      // Padding lanes repeat lane 0's (finite) vertices with an invalid id.
+      const std::uint32_t prim = l < count ? refs[l].id() : invalid_prim;
+      const Triangle t = mesh.triangle(refs[l < count ? l : 0].id());
+      b.v0_x[l] = t.v0.x, b.v0_y[l] = t.v0.y, b.v0_z[l] = t.v0.z;
+      b.v1_x[l] = t.v1.x, b.v1_y[l] = t.v1.y, b.v1_z[l] = t.v1.z;
+      b.v2_x[l] = t.v2.x, b.v2_y[l] = t.v2.y, b.v2_z[l] = t.v2.z;
+      b.prim[l] = prim;
+    }
   }
 }
 
