@@ -11,6 +11,7 @@
 // The batch query visits its points in Morton order and starts each query with the previous point's winning
 // triangle as its first candidate (see closest_points below).
 #include <algorithm>
+#include <cassert>
 #include <cmath>
 #include <cstdint>
 #include <vector>
@@ -70,10 +71,13 @@ struct Best {
   std::uint32_t prim = invalid_prim;
   LaneRef<W> at;
 
-  /// Decides lane i of blk with the reference; true when it became the best.
+  /// Decides lane i of blk (a real lane) with the reference; true when it became the best. Real lanes hold only
+  /// usable triangles (the reference's precondition): the builder stores no other (build/prim_refs.cpp,
+  /// is_buildable) and a tree file that does is rejected on load (io/bvh_validation.cpp); testing it again here
+  /// cost 3% of a query's instructions.
   bool offer(const TriangleBlock<W>& blk, int i, const DVec3& pd) {
     const Triangle t = lane_triangle(blk, i);
-    if (!is_usable(t.v0) || !is_usable(t.v1) || !is_usable(t.v2)) return false;
+    assert(is_usable(t.v0) && is_usable(t.v1) && is_usable(t.v2));
     const TrianglePointD q = closest_point_on_triangle_d(pd, DVec3(t.v0), DVec3(t.v1), DVec3(t.v2));
     if (q.dist2 < r.dist2 || (q.dist2 == r.dist2 && blk.prim[i] < prim)) {
       r = q;
