@@ -101,9 +101,8 @@ struct NodeRayV {
   vf tmin;
   int near_off[3], far_off[3];
   float tmax;
-  const NodeRay* s;
 
-  explicit NodeRayV(const NodeRay& n) : tmin(n.tmin), tmax(n.tmax), s(&n) {
+  explicit NodeRayV(const NodeRay& n) : tmin(n.tmin), tmax(n.tmax) {
     for (int k = 0; k < 3; ++k) {
       // Each form broadcasts only what it reads; the other form's fields are zero.
       org[k] = n.robust ? vf(n.org[k]) : vf(0.0f);
@@ -117,7 +116,7 @@ struct NodeRayV {
   /// For one known form (n.robust == Robust): broadcasts only what that form's box test reads, leaving the other
   /// form's fields unset (intersect_node<W, Robust> never reads them).
   template <bool Robust>
-  NodeRayV(const NodeRay& n, std::bool_constant<Robust>) : tmin(n.tmin), tmax(n.tmax), s(&n) {
+  NodeRayV(const NodeRay& n, std::bool_constant<Robust>) : tmin(n.tmin), tmax(n.tmax) {
     for (int k = 0; k < 3; ++k) {
       if constexpr (Robust) {
         org[k] = vf(n.org[k]);
