@@ -26,7 +26,14 @@ inline void near_far_slots(const simd::vfloat<W>& d2, const simd::vmask<W>& hit,
   alignas(64) std::int32_t k[W];
   key.store_aligned(k);
   VI rank(0);
-  for (int j = 0; j < W; ++j) rank = rank + simd::select<W>(VI(k[j]) < key, VI(1), VI(0));
+  for (int j = 0; j < W; ++j) {
+    if constexpr (W <= 8) {
+      // SSE/AVX2 compare masks are vectors with -1 in true lanes: subtracting one counts it (1 op, not 2).
+      rank = rank - VI(typename VI::register_type(VI(k[j]) < key));
+    } else {
+      rank = rank + simd::select<W>(VI(k[j]) < key, VI(1), VI(0));  // AVX-512 masks are bit sets
+    }
+  }
   simd::select<W>(ihit, VI(n - 1) - rank, VI(W)).store_aligned(slot);
 }
 
