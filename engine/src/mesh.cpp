@@ -1,5 +1,6 @@
 #include "meshquery/mesh.hpp"
 
+#include <algorithm>
 #include <limits>
 #include <string>
 
@@ -14,6 +15,10 @@ void validate_indices(std::span<const Vec3> positions, std::span<const std::uint
                 " triangles exceed the 2^32-1 limit of 32-bit primitive ids");
   if (positions.size() > std::numeric_limits<std::uint32_t>::max())
     throw Error("mesh: " + std::to_string(positions.size()) + " vertices exceed the 32-bit index range");
+  // A branch-free (vectorisable) maximum first; the loop that names the bad index runs only when one exists.
+  std::uint32_t max_index = 0;
+  for (const std::uint32_t i : indices) max_index = std::max(max_index, i);
+  if (indices.empty() || max_index < positions.size()) return;
   for (std::size_t i = 0; i < indices.size(); ++i) {
     if (indices[i] >= positions.size())
       throw Error("mesh: triangle " + std::to_string(i / 3) + " corner " + std::to_string(i % 3) + " has index " +
