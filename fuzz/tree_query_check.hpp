@@ -1,7 +1,9 @@
 #pragma once
-// The check of the tree_query fuzzer, shared with its replay test (tests/test_fuzz_replay.cpp): a loaded tree must
-// answer exactly like the naive baseline built from the file's own mesh (tree_reader's promise: a tree that loads
-// "answers exactly like a fresh build"), ray by ray and point by point.
+// The checks of the tree fuzzers, shared with their replay test (tests/test_fuzz_replay.cpp) and the loader tests:
+// answers_like_naive: a tree loaded with Validation::full must answer exactly like the naive baseline built from the
+// file's own mesh (the full proof's promise), ray by ray and point by point; exercise_queries: a tree loaded with
+// Validation::integrity may answer wrongly when crafted, but every query must run safely (no crash, no sanitizer
+// report, termination).
 #include <algorithm>
 #include <cmath>
 #include <cstddef>
@@ -43,6 +45,47 @@ inline std::vector<mq::Vec3> probe_targets(const mq::Mesh& mesh) {
 }
 
 }  // namespace tree_query_detail
+
+/// Runs every query kind on `scene` (a loaded tree, possibly crafted) over probes around its mesh and returns a
+/// value that depends on every answer (so nothing is optimised away): single rays (closest and any hit), ray batches
+/// through every kernel, closest points (single, batch, with a radius), radius queries, signed distance, contains
+/// (the BVH's winding-number moments), collisions with itself (mesh-mesh, transformed) and self-intersections.
+inline std::uint64_t exercise_queries(const mq::Scene& scene) {
+  using namespace tree_query_detail;
+  std::vector<mq::Vec3> targets = probe_targets(scene.mesh());
+  targets.push_back({1e30f, -1e30f, 0.0f});
+  targets.push_back({std::numeric_limits<float>::quiet_NaN(), 0.0f, 0.0f});
+  std::uint64_t digest = scene.stats().nodes;
+  std::vector<mq::Ray> rays;
+  const mq::Vec3 offsets[] = {{3, 1.5f, -2}, {-2, 4, 1}, {0.5f, -1, 5}, {0, 0, 1e-3f}};
+  for (const mq::Vec3& t : targets)
+    for (const mq::Vec3& off : offsets) rays.push_back({t + off, -1.0f * off, 0.0f, mq::inf});
+  while (rays.size() % 16 != 0) rays.push_back(rays[rays.size() % 4]);  // whole packets too
+  for (const mq::Ray& r : rays) digest += scene.intersect(r).prim + scene.occluded(r);
+  for (mq::Kernel k : {mq::Kernel::automatic, mq::Kernel::single, mq::Kernel::packet8, mq::Kernel::packet16}) {
+    std::vector<mq::Hit> hits(rays.size());
+    std::vector<std::uint8_t> occluded(rays.size());
+    scene.intersect(rays, hits, {k, 1});
+    scene.occluded(rays, occluded, {k, 1});
+    for (std::size_t i = 0; i < rays.size(); ++i) digest += hits[i].prim + occluded[i];
+  }
+  std::vector<mq::ClosestPoint> closest(targets.size());
+  scene.closest_points(targets, closest, mq::inf, {mq::Kernel::automatic, 1});
+  for (const mq::ClosestPoint& c : closest) digest += c.prim;
+  for (const mq::Vec3& t : targets) {
+    const mq::Vec3 p = t + mq::Vec3{0.1f, 0.2f, 0.3f};
+    digest += scene.closest_point(p).prim + scene.closest_point(p, 0.5f).prim;
+    digest += scene.triangles_within(p, 0.25f).size() + scene.triangles_within(t, 2.0f).size();
+    digest += static_cast<std::uint64_t>(scene.contains(p)) + static_cast<std::uint64_t>(std::isnan(scene.signed_distance(p)));
+  }
+  mq::Transform shifted;
+  shifted.m[0][3] = 0.05f, shifted.m[1][3] = -0.02f;
+  digest += mq::collide(scene, scene, {}, {mq::Kernel::automatic, 1}).size();
+  digest += mq::collide(scene, scene, shifted, {mq::Kernel::automatic, 1}).size();
+  digest += static_cast<std::uint64_t>(mq::intersects(scene, scene, shifted));
+  digest += mq::self_intersections(scene, {mq::Kernel::automatic, 1}).size();
+  return digest;
+}
 
 /// True when `scene` (a loaded tree) answers every probe like the naive baseline over its own mesh: closest hits
 /// through every ray kernel, occlusion, closest points with and without a radius, radius queries.

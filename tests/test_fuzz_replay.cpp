@@ -66,6 +66,8 @@ std::vector<std::byte> with_fixed_checksums(std::vector<std::byte> bytes) {
 }  // namespace
 
 TEST_CASE("fuzz replay: tree seeds and regressions load and answer like the naive baseline, or are rejected") {
+  // Validation::full: accepted trees answer like the naive baseline. Validation::integrity: accepts at least what
+  // full accepts, and every query on what it accepts runs safely (under the sanitizers: no report).
   const std::vector<fs::path> files =
       files_in({source_root / "fuzz/corpus/tree_loader", source_root / "fuzz/corpus/tree_query",
                 source_root / "tests/fuzz_regressions/tree_loader", source_root / "tests/fuzz_regressions/tree_query"});
@@ -75,12 +77,21 @@ TEST_CASE("fuzz replay: tree seeds and regressions load and answer like the naiv
     CAPTURE(f.string());
     const std::vector<std::byte> raw = read_bytes(f);
     for (const std::vector<std::byte>& bytes : {raw, with_fixed_checksums(raw)}) {
+      Scene integrity;
+      bool integrity_ok = true;
+      try {
+        integrity = load_scene_from_memory(bytes, f.string(), {.validation = Validation::integrity});
+        (void)mq_fuzz::exercise_queries(integrity);
+      } catch (const Error&) {
+        integrity_ok = false;
+      }
       Scene scene;
       try {
-        scene = load_scene_from_memory(bytes, f.string());
+        scene = load_scene_from_memory(bytes, f.string(), {.validation = Validation::full});
       } catch (const Error&) {
         continue;  // rejected with a message: fine for a regression input
       }
+      CHECK(integrity_ok);
       seeds_loaded += f.string().find("/fuzz/corpus/") != std::string::npos;
       CHECK(mq_fuzz::answers_like_naive(scene));
     }
@@ -137,17 +148,22 @@ TEST_CASE("fuzz replay: PLY reader seeds parse to the seed mesh, in every format
 
 // Found by the tree_query fuzzer (before the loader checked KD-tree leaf coverage, io/kdtree_validation.hpp): node 8
 // of a small KD-tree file with one split value nudged (checksums made valid again) loaded, and the tree returned a
-// farther hit than the closest. Now such a file must be rejected, or answer right.
+// farther hit than the closest. Now such a file must be rejected, or answer right (Validation::full).
 TEST_CASE("fuzz replay: KD-tree files with a moved split plane are rejected or answer right") {
   for (const char* name : {"kd_split_moved_a.tree", "kd_split_moved_b.tree"}) {
     CAPTURE(name);
     const std::vector<std::byte> bytes = with_fixed_checksums(read_bytes(source_root / "tests/fuzz_regressions/tree_query" / name));
     bool right = true;
     try {
-      right = mq_fuzz::answers_like_naive(load_scene_from_memory(bytes, name));
+      right = mq_fuzz::answers_like_naive(load_scene_from_memory(bytes, name, {.validation = Validation::full}));
     } catch (const Error&) {
       // rejected
     }
     CHECK(right);
+    try {  // the integrity level need not notice the moved plane, but queries on it must run safely
+      (void)mq_fuzz::exercise_queries(load_scene_from_memory(bytes, name, {.validation = Validation::integrity}));
+    } catch (const Error&) {
+      // rejected
+    }
   }
 }

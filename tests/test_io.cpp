@@ -1,17 +1,22 @@
 // Tree files: round trip, and every kind of damage (truncation at every byte, bit flips, versions, garbage,
-// structurally invalid trees with valid checksums) is an mq::Error before any query can run.
+// structurally invalid trees with valid checksums) is an mq::Error before any query can run, at both validation
+// levels; crafted trees (checksums recomputed) that only the full proof rejects either load at the integrity level
+// and then answer every query safely, or are rejected.
 #include <doctest/doctest.h>
 
 #include <unistd.h>
 
+#include <cmath>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <vector>
 
+#include "../fuzz/tree_query_check.hpp"
 #include "bvh/bvh_scene.hpp"
 #include "io/bvh_validation.hpp"
 #include "io/tree_format.hpp"
+#include "io/tree_reader.hpp"
 #include "meshquery/meshquery.hpp"
 #include "support/scenes.hpp"
 
@@ -135,18 +140,25 @@ T* section(Bytes& b, tf::SectionKind kind) {
   return nullptr;
 }
 
-std::string load_error_with(const Bytes& b, int threads) {
+std::string load_error_with(const Bytes& b, int threads, mq::Validation validation = mq::Validation::full) {
   try {
-    (void)mq::load_scene_from_memory(b, "t.tree", threads);
+    (void)mq::load_scene_from_memory(b, "t.tree", {.validation = validation, .threads = threads});
   } catch (const mq::Error& e) {
     return e.what();
   }
   return "";
 }
 
-// The error (empty when the load succeeds); one thread and two (checksums beside the structural checks) must agree,
-// with the block check on SIMD gathers and on its plain-loads path (mq::detail::block_loads_override).
-std::string load_error(const Bytes& b) {
+struct LoadErrors {
+  std::string full, integrity;  ///< empty when the load succeeds
+  bool both_reject() const { return !full.empty() && !integrity.empty(); }
+};
+
+// The errors at both levels. Full: one thread and two (checksums beside the structural checks) must agree, with the
+// block check on SIMD gathers and on its plain-loads path (mq::detail::block_loads_override). Integrity: one thread,
+// two splitting the work (mq::detail::integrity_split_override = 2) and two not splitting must agree; it accepts
+// whatever full accepts, and a tree it accepts then runs every query kind (nothing may crash, answers unchecked).
+LoadErrors load_errors(const Bytes& b) {
   const std::string one = load_error_with(b, 1), two = load_error_with(b, 2);
   CHECK_MESSAGE(one == two, "1 thread: '" << one << "', 2 threads: '" << two << "'");
   for (int loads : {2}) {  // the block check's plain-loads path, otherwise taken only for huge meshes
@@ -156,8 +168,23 @@ std::string load_error(const Bytes& b) {
     CHECK_MESSAGE(forced_one == one, "block loads " << loads << ", 1 thread: '" << forced_one << "' vs '" << one << "'");
     CHECK_MESSAGE(forced_two == one, "block loads " << loads << ", 2 threads: '" << forced_two << "' vs '" << one << "'");
   }
-  return one;
+  const std::string integrity = load_error_with(b, 1, mq::Validation::integrity);
+  for (int split : {1, 2}) {
+    mq::detail::integrity_split_override = split;
+    const std::string two_threads = load_error_with(b, 2, mq::Validation::integrity);
+    mq::detail::integrity_split_override = 0;
+    CHECK_MESSAGE(two_threads == integrity, "integrity, 2 threads (split " << split << "): '" << two_threads
+                                                                           << "' vs 1 thread: '" << integrity << "'");
+  }
+  CHECK_MESSAGE((one.empty() <= integrity.empty()), "full accepts, integrity rejects: '" << integrity << "'");
+  if (integrity.empty())
+    (void)mq_fuzz::exercise_queries(
+        mq::load_scene_from_memory(b, "t.tree", {.validation = mq::Validation::integrity, .threads = 1}));
+  return {one, integrity};
 }
+
+// The full-level error (see load_errors, which also runs the integrity level).
+std::string load_error(const Bytes& b) { return load_errors(b).full; }
 
 template <int W>
 const mq::detail::BvhArrays<W>& arrays_of(const mq::Scene& s) {
@@ -207,17 +234,22 @@ TEST_CASE("io: a tree truncated at every byte offset is rejected") {
   REQUIRE(full.size() < 8192);
   for (std::size_t n = 0; n < full.size(); ++n) {
     const Bytes cut(full.begin(), full.begin() + static_cast<std::ptrdiff_t>(n));
-    CHECK_MESSAGE(!load_error(cut).empty(), "truncated to " << n << " bytes loaded");
+    CHECK_MESSAGE(load_errors(cut).both_reject(), "truncated to " << n << " bytes loaded");
   }
   Bytes longer = full;
   longer.push_back(std::byte{0});
-  CHECK(load_error(longer).find("trailing") != std::string::npos);
+  const LoadErrors trailing = load_errors(longer);
+  CHECK(trailing.full.find("trailing") != std::string::npos);
+  CHECK(trailing.integrity.find("trailing") != std::string::npos);
   // Through the file paths too (a sample of offsets).
   for (std::size_t n : {std::size_t{0}, std::size_t{7}, std::size_t{383}, full.size() / 2, full.size() - 1}) {
     const fs::path p = scratch("cut.tree");
     std::ofstream(p, std::ios::binary).write(reinterpret_cast<const char*>(full.data()), static_cast<std::streamsize>(n));
-    CHECK_THROWS_AS((void)mq::load_scene(p.string(), mq::LoadMode::mmap), mq::Error);
-    CHECK_THROWS_AS((void)mq::load_scene(p.string(), mq::LoadMode::memory), mq::Error);
+    for (mq::Validation v : {mq::Validation::integrity, mq::Validation::full})
+      for (mq::LoadMode mode : {mq::LoadMode::mmap, mq::LoadMode::memory})
+        for (int threads : {1, 2})
+          CHECK_THROWS_AS((void)mq::load_scene(p.string(), {.mode = mode, .validation = v, .threads = threads}),
+                          mq::Error);
   }
 }
 
@@ -227,7 +259,7 @@ TEST_CASE("io: every single flipped bit is rejected") {
     for (int bit = 0; bit < 8; ++bit) {
       Bytes b = full;
       b[i] ^= std::byte(1u << bit);
-      CHECK_MESSAGE(!load_error(b).empty(), "flipping bit " << bit << " of byte " << i << " went unnoticed");
+      CHECK_MESSAGE(load_errors(b).both_reject(), "flipping bit " << bit << " of byte " << i << " went unnoticed");
     }
 }
 
@@ -239,31 +271,38 @@ TEST_CASE("io: older and newer versions, the other byte order and garbage are re
     h.version = v;
     std::memcpy(b.data(), &h, sizeof(h));
     reseal(b);
-    CHECK(load_error(b).find(v == 0 ? "older" : "newer") != std::string::npos);
+    const LoadErrors e = load_errors(b);
+    CHECK(e.full.find(v == 0 ? "older" : "newer") != std::string::npos);
+    CHECK(e.integrity.find(v == 0 ? "older" : "newer") != std::string::npos);
   }
   Bytes swapped = full;
   tf::FileHeader h = header_of(swapped);
   h.endian = 0x04030201u;
   std::memcpy(swapped.data(), &h, sizeof(h));
   reseal(swapped);
-  CHECK(load_error(swapped).find("byte order") != std::string::npos);
+  CHECK(load_errors(swapped).full.find("byte order") != std::string::npos);
+  CHECK(load_errors(swapped).integrity.find("byte order") != std::string::npos);
 
-  CHECK(load_error({}).find("magic") != std::string::npos);
+  CHECK(load_errors({}).full.find("magic") != std::string::npos);
+  CHECK(load_errors({}).integrity.find("magic") != std::string::npos);
   const std::string off = "OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n";  // a mesh renamed to .tree
   Bytes text(off.size());
   std::memcpy(text.data(), off.data(), off.size());
-  CHECK(load_error(text).find("not a meshquery tree file") != std::string::npos);
+  CHECK(load_errors(text).full.find("not a meshquery tree file") != std::string::npos);
+  CHECK(load_errors(text).integrity.find("not a meshquery tree file") != std::string::npos);
   mq::test::Rng rng(9);
   for (int trial = 0; trial < 50; ++trial) {
     Bytes junk(rng.below(2000));
     for (std::byte& x : junk) x = std::byte(rng.below(256));
     if (trial % 2 == 0 && junk.size() >= 8) std::memcpy(junk.data(), tf::magic, 8);  // junk behind a valid magic
-    CHECK(!load_error(junk).empty());
+    CHECK(load_errors(junk).both_reject());
   }
   const fs::path mesh_path = scratch("renamed.tree");
   std::ofstream(mesh_path) << off;
   CHECK_FALSE(mq::is_tree_file(mesh_path.string()));
   CHECK_THROWS_WITH_AS((void)mq::load_scene(mesh_path.string()), doctest::Contains("renamed.tree"), mq::Error);
+  CHECK_THROWS_WITH_AS((void)mq::load_scene(mesh_path.string(), {.validation = mq::Validation::full}),
+                       doctest::Contains("renamed.tree"), mq::Error);
   CHECK_THROWS_AS((void)mq::load_scene(scratch("does_not_exist.tree").string()), mq::Error);
   CHECK_FALSE(mq::is_tree_file(scratch("does_not_exist.tree").string()));
 }
@@ -274,26 +313,32 @@ TEST_CASE("io: structurally invalid trees with valid checksums are rejected") {
   const Bytes full = mq::serialize_scene(hand_scene<4>(mq::test::random_soup(11, 200)));
   REQUIRE(load_error(full).empty());
   REQUIRE(header_of(full).sections[2].count > 2);  // a root with inner children
-  auto damaged = [&](auto edit, const char* expect) {
+  // `expect` is in the full proof's error; `structural`: the integrity level rejects the edit with the same message,
+  // otherwise (semantic: only the full proof can notice) it may load the tree, and load_errors queries it.
+  constexpr bool structural = true, semantic = false;
+  auto damaged = [&](auto edit, const char* expect, bool level) {
     Bytes b = full;
     edit(b);
     reseal(b);
-    const std::string e = load_error(b);
-    CHECK_MESSAGE(e.find(expect) != std::string::npos, "expected '" << expect << "', got '" << e << "'");
+    const LoadErrors e = load_errors(b);
+    CHECK_MESSAGE(e.full.find(expect) != std::string::npos, "expected '" << expect << "', got '" << e.full << "'");
+    if (level == structural)
+      CHECK_MESSAGE(e.integrity.find(expect) != std::string::npos,
+                    "integrity: expected '" << expect << "', got '" << e.integrity << "'");
   };
   auto nodes = [](Bytes& b) { return section<Node>(b, tf::SectionKind::bvh_nodes); };
   auto blocks = [](Bytes& b) { return section<Block>(b, tf::SectionKind::bvh_blocks); };
-  damaged([&](Bytes& b) { nodes(b)[0].child[0] = 9999; }, ">= node count");
-  damaged([&](Bytes& b) { nodes(b)[0].child[1] = nodes(b)[0].child[0]; }, "referenced twice");
-  damaged([&](Bytes& b) { nodes(b)[1].child[0] = 0; }, "referenced twice");  // cycle back to the root
-  damaged([&](Bytes& b) { nodes(b)[1].child[0] = mq::detail::ChildRef::make_leaf(100000, 2); }, "exceed");
-  damaged([&](Bytes& b) { nodes(b)[0].hi_x[0] = nodes(b)[0].lo_x[0]; }, "does not contain");
-  damaged([&](Bytes& b) { nodes(b)[0].lo_y[1] = std::nanf(""); }, "NaN");
-  damaged([&](Bytes& b) { nodes(b)[0].child[3] = mq::detail::ChildRef::empty; }, "inverted");
-  damaged([&](Bytes& b) { blocks(b)[0].prim[0] = 200; }, "prim id");
-  damaged([&](Bytes& b) { blocks(b)[0].prim[1] = blocks(b)[0].prim[0]; }, "stored twice");
-  damaged([&](Bytes& b) { blocks(b)[1].v1_z[2] += 1.0f; }, "differ from the mesh");
-  damaged([&](Bytes& b) { blocks(b)[7].v2_x[3] = -blocks(b)[7].v2_x[3]; }, "block 7 lane 3: corners of prim");
+  damaged([&](Bytes& b) { nodes(b)[0].child[0] = 9999; }, ">= node count", structural);
+  damaged([&](Bytes& b) { nodes(b)[0].child[1] = nodes(b)[0].child[0]; }, "referenced twice", structural);
+  damaged([&](Bytes& b) { nodes(b)[1].child[0] = 0; }, "referenced twice", structural);  // cycle back to the root
+  damaged([&](Bytes& b) { nodes(b)[1].child[0] = mq::detail::ChildRef::make_leaf(100000, 2); }, "exceed", structural);
+  damaged([&](Bytes& b) { nodes(b)[0].hi_x[0] = nodes(b)[0].lo_x[0]; }, "does not contain", semantic);
+  damaged([&](Bytes& b) { nodes(b)[0].lo_y[1] = std::nanf(""); }, "NaN", structural);
+  damaged([&](Bytes& b) { nodes(b)[0].child[3] = mq::detail::ChildRef::empty; }, "inverted", structural);
+  damaged([&](Bytes& b) { blocks(b)[0].prim[0] = 200; }, "prim id", structural);
+  damaged([&](Bytes& b) { blocks(b)[0].prim[1] = blocks(b)[0].prim[0]; }, "stored twice", semantic);
+  damaged([&](Bytes& b) { blocks(b)[1].v1_z[2] += 1.0f; }, "differ from the mesh", semantic);
+  damaged([&](Bytes& b) { blocks(b)[7].v2_x[3] = -blocks(b)[7].v2_x[3]; }, "block 7 lane 3: corners of prim", semantic);
   damaged([&](Bytes& b) {  // the same prim in two blocks (with its corners, so only the repeat is wrong)
     Block& a = blocks(b)[0];
     Block& c = blocks(b)[5];
@@ -301,7 +346,7 @@ TEST_CASE("io: structurally invalid trees with valid checksums are rejected") {
     c.v0_x[2] = a.v0_x[1], c.v0_y[2] = a.v0_y[1], c.v0_z[2] = a.v0_z[1];
     c.v1_x[2] = a.v1_x[1], c.v1_y[2] = a.v1_y[1], c.v1_z[2] = a.v1_z[1];
     c.v2_x[2] = a.v2_x[1], c.v2_y[2] = a.v2_y[1], c.v2_z[2] = a.v2_z[1];
-  }, "block 5 lane 2: prim 1 stored twice");
+  }, "block 5 lane 2: prim 1 stored twice", semantic);
   {  // the same prim twice in one block, corners and all (the lane it replaced goes missing, so the counts agree)
     Bytes b = full;
     Block& a = blocks(b)[2];
@@ -311,43 +356,43 @@ TEST_CASE("io: structurally invalid trees with valid checksums are rejected") {
     a.v2_x[1] = a.v2_x[0], a.v2_y[1] = a.v2_y[0], a.v2_z[1] = a.v2_z[0];
     reseal(b);
     const std::string expect = "block 2 lane 1: prim " + std::to_string(a.prim[0]) + " stored twice";
-    const std::string e = load_error(b);
+    const std::string e = load_errors(b).full;
     CHECK_MESSAGE(e.find(expect) != std::string::npos, "expected '" << expect << "', got '" << e << "'");
   }
-  damaged([&](Bytes& b) { blocks(b)[3].prim[0] = mq::invalid_prim; }, "prim 12 is missing from the leaves");
+  damaged([&](Bytes& b) { blocks(b)[3].prim[0] = mq::invalid_prim; }, "prim 12 is missing from the leaves", semantic);
   damaged([&](Bytes& b) {  // a non-finite triangle stored, its NaN corner identical in the mesh and the block
     section<mq::Vec3>(b, tf::SectionKind::positions)[0].x = std::nanf("");
     blocks(b)[0].v0_x[0] = std::nanf("");
-  }, "non-finite corners but is stored");
-  damaged([&](Bytes& b) { section<std::uint32_t>(b, tf::SectionKind::indices)[5] = 1u << 30; }, "index");
-  damaged([&](Bytes& b) { section<mq::Vec3>(b, tf::SectionKind::positions)[0].x += 1.0f; }, "differ from the mesh");
+  }, "non-finite corners but is stored", structural);
+  damaged([&](Bytes& b) { section<std::uint32_t>(b, tf::SectionKind::indices)[5] = 1u << 30; }, "index", structural);
+  damaged([&](Bytes& b) { section<mq::Vec3>(b, tf::SectionKind::positions)[0].x += 1.0f; }, "differ from the mesh", semantic);
   damaged([&](Bytes& b) {
     tf::FileHeader h = header_of(b);
     h.sections[3].count += 1000000;  // a count far larger than the file: rejected before anything is allocated
     std::memcpy(b.data(), &h, sizeof(h));
-  }, "past the end");
+  }, "past the end", structural);
   damaged([&](Bytes& b) {
     tf::FileHeader h = header_of(b);
     h.sections[1].offset = h.sections[0].offset;
     std::memcpy(b.data(), &h, sizeof(h));
-  }, "overlap");
+  }, "overlap", structural);
   damaged([&](Bytes& b) {
     tf::FileHeader h = header_of(b);
     h.sections[2].element_bytes = 64;
     std::memcpy(b.data(), &h, sizeof(h));
-  }, "element size");
+  }, "element size", structural);
   damaged([&](Bytes& b) {  // fuzzer find: a BVH section in a naive file with element size 0 (division by zero)
     tf::FileHeader h = header_of(b);
     h.structure = static_cast<std::uint8_t>(mq::Structure::naive);
     h.node_width = 0;
     h.sections[2].element_bytes = 0;
     std::memcpy(b.data(), &h, sizeof(h));
-  }, "not valid with node width 0");
+  }, "not valid with node width 0", structural);
   damaged([&](Bytes& b) {
     tf::FileHeader h = header_of(b);
     h.node_width = 16;
     std::memcpy(b.data(), &h, sizeof(h));
-  }, "width");
+  }, "width", structural);
 }
 
 TEST_CASE("io: a failed load leaves the previous scene untouched") {
@@ -382,4 +427,141 @@ TEST_CASE("io: a checksum computed in pieces equals the one-shot checksum") {
       CHECK(pieces.hashed() == size);
     }
   }
+}
+
+namespace {
+
+// A float that a crafted file might hold: ordinary, huge, tiny, infinite or NaN.
+float hostile_float(mq::test::Rng& rng, float typical) {
+  switch (rng.below(8)) {
+    case 0: return mq::inf;
+    case 1: return -mq::inf;
+    case 2: return std::nanf("");
+    case 3: return rng.uniform(-3.0e38f, 3.0e38f);
+    case 4: return rng.uniform(-1e-30f, 1e-30f);
+    case 5: return 0.0f;
+    default: return typical * rng.uniform(-2.0f, 2.0f);
+  }
+}
+
+// Rewrites random 32-bit words of a section: floats with hostile values, ids with in-range or hostile ones.
+void mutate_words(Bytes& b, tf::SectionKind kind, mq::test::Rng& rng, int edits, std::uint32_t id_range) {
+  const tf::FileHeader h = header_of(b);
+  for (std::uint32_t i = 0; i < h.section_count; ++i) {
+    const tf::SectionEntry& e = h.sections[i];
+    if (e.kind != static_cast<std::uint32_t>(kind) || e.count == 0) continue;
+    const std::size_t words = e.count * e.element_bytes / 4;
+    for (int k = 0; k < edits; ++k) {
+      std::byte* at = b.data() + e.offset + 4 * rng.below(words);
+      std::uint32_t w;
+      std::memcpy(&w, at, 4);
+      if (rng.below(2) == 0) {
+        float f;
+        std::memcpy(&f, &w, 4);
+        f = hostile_float(rng, std::isfinite(f) && std::abs(f) < 1e6f ? f : 1.0f);
+        std::memcpy(&w, &f, 4);
+      } else {
+        const std::uint32_t choices[] = {static_cast<std::uint32_t>(rng.below(id_range + 1)), mq::invalid_prim,
+                                         w ^ (1u << rng.below(32)), w + 1, w - 1, 0u};
+        w = choices[rng.below(6)];
+      }
+      std::memcpy(at, &w, 4);
+    }
+  }
+}
+
+}  // namespace
+
+TEST_CASE("io: crafted trees with valid checksums: the integrity level rejects them or every query runs safely") {
+  // Random edits of nodes, blocks, KD-tree nodes, prims and bounds (hostile floats: inf, NaN, 3e38; ids: in range,
+  // off by one, padding, flipped bits), checksums recomputed: what a malicious file can do. Integrity: rejected, or
+  // loaded and every query kind runs (under the sanitizers: no report). Full: rejected, or answers like naive.
+  const mq::Mesh mesh = mq::test::sphere(8, 12, 1.0f, {}, 0.05f);
+  const std::uint32_t tris = static_cast<std::uint32_t>(mesh.triangle_count());
+  int loaded_integrity = 0, loaded_full = 0, trials = 0;
+  for (const mq::BuildOptions& o : {mq::BuildOptions{.width = 4}, mq::BuildOptions{.width = 8},
+                                    mq::BuildOptions{.structure = mq::Structure::kdtree}}) {
+    const Bytes full = mq::serialize_scene(mq::Scene::build(mesh, o));
+    mq::test::Rng rng(77 + static_cast<std::uint64_t>(o.width));
+    for (int trial = 0; trial < 150; ++trial) {
+      Bytes b = full;
+      const int edits = 1 + static_cast<int>(rng.below(6));
+      if (o.structure == mq::Structure::bvh) {
+        const tf::FileHeader h = header_of(b);
+        const std::uint32_t nodes = static_cast<std::uint32_t>(h.sections[2].count);
+        mutate_words(b, rng.below(2) == 0 ? tf::SectionKind::bvh_nodes : tf::SectionKind::bvh_blocks, rng, edits,
+                     rng.below(2) == 0 ? tris : nodes);
+      } else {
+        const tf::SectionKind kinds[] = {tf::SectionKind::kd_nodes, tf::SectionKind::kd_prims, tf::SectionKind::kd_bounds};
+        mutate_words(b, kinds[rng.below(3)], rng, edits, tris);
+      }
+      reseal(b);
+      ++trials;
+      mq::Scene scene;
+      try {
+        scene = mq::load_scene_from_memory(b, "crafted.tree", {.validation = mq::Validation::integrity, .threads = 1});
+        ++loaded_integrity;
+        (void)mq_fuzz::exercise_queries(scene);
+      } catch (const mq::Error&) {
+      }
+      try {
+        scene = mq::load_scene_from_memory(b, "crafted.tree", {.validation = mq::Validation::full, .threads = 1});
+        ++loaded_full;
+        CHECK(mq_fuzz::answers_like_naive(scene));
+      } catch (const mq::Error&) {
+      }
+    }
+  }
+  MESSAGE(trials << " crafted trees: " << loaded_integrity << " loaded at the integrity level, " << loaded_full
+                 << " at full");
+  CHECK(loaded_integrity > loaded_full);  // the integrity level did load (and query) crafted trees
+}
+
+TEST_CASE("io: both levels load the same tree from a valid file, on every path") {
+  const mq::Scene built = mq::Scene::build(mq::test::random_soup(4, 3000), mq::BuildOptions{.width = 8});
+  const Bytes bytes = mq::serialize_scene(built);
+  const fs::path path = scratch("levels.tree");
+  mq::save_scene(built, path.string());
+  for (int split : {0, 1, 2}) {
+    mq::detail::integrity_split_override = split;
+    for (mq::Validation v : {mq::Validation::integrity, mq::Validation::full})
+      for (mq::LoadMode mode : {mq::LoadMode::mmap, mq::LoadMode::memory})
+        for (int threads : {1, 2})
+          CHECK(mq::serialize_scene(mq::load_scene(path.string(), {.mode = mode, .validation = v, .threads = threads})) ==
+                bytes);
+    CHECK(mq::serialize_scene(mq::load_scene_from_memory(bytes, "levels", {.threads = 2})) == bytes);
+  }
+  mq::detail::integrity_split_override = 0;
+  CHECK(std::string(mq::to_string(mq::Validation::integrity)) == "integrity");
+  CHECK(std::string(mq::to_string(mq::Validation::full)) == "full");
+}
+
+TEST_CASE("io: a valid tree whose nodes are not in pre-order loads at both levels") {
+  // The integrity level checks nodes in array order and relies on children following their parents (the builder's
+  // layout); for any other layout it falls back to walking the tree, so acceptance never depends on the layout.
+  using Node = mq::detail::WideNode<8>;
+  const mq::Mesh mesh = mq::test::random_soup(6, 900);
+  const mq::Scene original = hand_scene<8>(mesh);
+  Bytes b = mq::serialize_scene(original);
+  const tf::FileHeader h = header_of(b);
+  const std::uint32_t n = static_cast<std::uint32_t>(h.sections[2].count);
+  REQUIRE(n > 3);
+  Node* nodes = section<Node>(b, tf::SectionKind::bvh_nodes);
+  const std::uint32_t x = 1, y = n - 1;  // swap two non-root nodes: now some child comes before its parent
+  std::swap(nodes[x], nodes[y]);
+  for (std::uint32_t i = 0; i < n; ++i)
+    for (std::uint32_t& ref : nodes[i].child)
+      if (mq::detail::ChildRef::is_inner(ref)) ref = ref == x ? y : ref == y ? x : ref;
+  reseal(b);
+  const LoadErrors e = load_errors(b);
+  CHECK_MESSAGE(e.full.empty(), e.full);
+  CHECK_MESSAGE(e.integrity.empty(), e.integrity);
+  CHECK(mq_fuzz::answers_like_naive(mq::load_scene_from_memory(b, "reordered", {.validation = mq::Validation::integrity})));
+  // A cycle through the reordered nodes is still found by the fallback walk.
+  nodes = section<Node>(b, tf::SectionKind::bvh_nodes);
+  nodes[y].child[0] = mq::detail::ChildRef::make_inner(0);
+  reseal(b);
+  const LoadErrors cycle = load_errors(b);
+  CHECK(cycle.full.find("referenced twice") != std::string::npos);
+  CHECK(cycle.integrity.find("referenced twice") != std::string::npos);
 }

@@ -13,8 +13,10 @@
 
 #include "bvh/triangle_block.hpp"
 #include "bvh/wide_node.hpp"
+#include "../fuzz/tree_query_check.hpp"
 #include "io/bvh_validation.hpp"
 #include "io/tree_format.hpp"
+#include "io/tree_reader.hpp"
 #include "meshquery/meshquery.hpp"
 #include "support/scenes.hpp"
 #include "support/structures.hpp"
@@ -62,7 +64,10 @@ TEST_CASE("io: every structure round-trips through a tree file and answers ident
       const fs::path path = scratch(config.name + ".tree");
       mq::save_scene(built, path.string());
       for (mq::LoadMode mode : {mq::LoadMode::mmap, mq::LoadMode::memory}) {
-        const mq::Scene loaded = mq::load_scene(path.string(), mode);
+        const mq::Scene loaded = mq::load_scene(path.string(), mode);  // Validation::integrity
+        CHECK_MESSAGE(mq::serialize_scene(mq::load_scene(path.string(), {.mode = mode, .validation = mq::Validation::full})) ==
+                          bytes,
+                      what << ": full validation");
         REQUIRE_MESSAGE(loaded.structure() == built.structure(), what);
         CHECK_MESSAGE(loaded.width() == built.width(), what);
         CHECK_MESSAGE(mq::serialize_scene(loaded) == bytes, what << ": not bitwise identical");
@@ -86,13 +91,14 @@ TEST_CASE("io: the same tree built on 1 and 2 threads gives the same file bytes"
   }
 }
 
-TEST_CASE("io: built trees truncated at every byte offset are rejected (bvh8, kdtree)") {
+TEST_CASE("io: built trees truncated at every byte offset are rejected (bvh8, kdtree; both levels)") {
   const mq::Mesh mesh = mq::test::sphere(4, 6);
   for (mq::Structure s : {mq::Structure::bvh, mq::Structure::kdtree}) {
     const std::vector<std::byte> full = mq::serialize_scene(mq::Scene::build(mesh, mq::BuildOptions{.structure = s}));
     REQUIRE(full.size() < 16384);
     for (std::size_t n = 0; n < full.size(); ++n)
-      CHECK_THROWS_AS((void)mq::load_scene_from_memory(std::span(full.data(), n)), mq::Error);
+      for (mq::Validation v : {mq::Validation::integrity, mq::Validation::full})
+        CHECK_THROWS_AS((void)mq::load_scene_from_memory(std::span(full.data(), n), "cut", {.validation = v}), mq::Error);
   }
 }
 
@@ -109,7 +115,10 @@ TEST_CASE("io: a KD-tree file with a root box that misses a triangle is rejected
   h.header_checksum = 0;
   h.header_checksum = tf::checksum(&h, sizeof(h));
   std::memcpy(b.data(), &h, sizeof(h));
-  CHECK_THROWS_WITH_AS((void)mq::load_scene_from_memory(b), doctest::Contains("root box"), mq::Error);
+  CHECK_THROWS_WITH_AS((void)mq::load_scene_from_memory(b, "kd.tree", {.validation = mq::Validation::full}),
+                       doctest::Contains("root box"), mq::Error);
+  // The integrity level does not replay the partition: it loads, and every query runs safely.
+  (void)mq_fuzz::exercise_queries(mq::load_scene_from_memory(b, "kd.tree", {.validation = mq::Validation::integrity}));
 }
 
 TEST_CASE("io: small trees load identically by mmap and into memory (huge-page and plain buffers)") {
@@ -167,8 +176,9 @@ TEST_CASE("io: a KD-tree file whose leaf misses a triangle overlapping its cell 
   h.header_checksum = tf::checksum(&h, sizeof(h));
   std::memcpy(b.data(), &h, sizeof(h));
   std::string error;
+  (void)mq_fuzz::exercise_queries(mq::load_scene_from_memory(b, "kd.tree", {.validation = mq::Validation::integrity}));
   try {
-    (void)mq::load_scene_from_memory(b);
+    (void)mq::load_scene_from_memory(b, "kd.tree", {.validation = mq::Validation::full});
   } catch (const mq::Error& e) {
     error = e.what();
   }
@@ -199,14 +209,14 @@ TEST_CASE("io: damage anywhere in a large BVH file is found on every load path (
     hh.header_checksum = tf::checksum(&hh, sizeof(hh));
     std::memcpy(b.data(), &hh, sizeof(hh));
   };
-  const auto errors = [&](const std::vector<std::byte>& b) {
+  const auto errors = [&](const std::vector<std::byte>& b, mq::Validation v) {
     std::vector<std::string> seen;
     const fs::path path = scratch("damaged_large.tree");
     std::ofstream(path, std::ios::binary).write(reinterpret_cast<const char*>(b.data()), static_cast<std::streamsize>(b.size()));
     for (int threads : {1, 2}) {
       for (mq::LoadMode mode : {mq::LoadMode::mmap, mq::LoadMode::memory}) {
         try {
-          (void)mq::load_scene(path.string(), mode, threads);
+          (void)mq::load_scene(path.string(), {.mode = mode, .validation = v, .threads = threads});
           seen.push_back("");
         } catch (const mq::Error& e) {
           const std::string what = e.what();
@@ -214,7 +224,7 @@ TEST_CASE("io: damage anywhere in a large BVH file is found on every load path (
         }
       }
       try {
-        (void)mq::load_scene_from_memory(b, path.string(), threads);
+        (void)mq::load_scene_from_memory(b, path.string(), {.validation = v, .threads = threads});
         seen.push_back("");
       } catch (const mq::Error& e) {
         const std::string what = e.what();
@@ -223,14 +233,28 @@ TEST_CASE("io: damage anywhere in a large BVH file is found on every load path (
     }
     return seen;
   };
-  const auto expect = [&](const std::vector<std::byte>& b, const std::string& part, const std::string& what) {
-    std::vector<std::string> seen = errors(b);  // the block check on SIMD gathers
-    mq::detail::block_loads_override = 2;       // and on its plain-loads path
-    for (std::string& e : errors(b)) seen.push_back(std::move(e));
+  // Full: every path gives `part`. Integrity (the two-thread loads also with the work split, which this file is too
+  // small for by default): every path gives `part` when `integrity_rejects`, otherwise every path loads.
+  const auto expect = [&](const std::vector<std::byte>& b, const std::string& part, const std::string& what,
+                          bool integrity_rejects) {
+    std::vector<std::string> seen = errors(b, mq::Validation::full);  // the block check on SIMD gathers
+    mq::detail::block_loads_override = 2;                             // and on its plain-loads path
+    for (std::string& e : errors(b, mq::Validation::full)) seen.push_back(std::move(e));
     mq::detail::block_loads_override = 0;
     for (const std::string& e : seen) {
       CHECK_MESSAGE(e == seen[0], what << ": '" << e << "' vs '" << seen[0] << "'");
       CHECK_MESSAGE(e.find(part) != std::string::npos, what << ": expected '" << part << "', got '" << e << "'");
+    }
+    std::vector<std::string> integrity = errors(b, mq::Validation::integrity);
+    mq::detail::integrity_split_override = 2;
+    for (std::string& e : errors(b, mq::Validation::integrity)) integrity.push_back(std::move(e));
+    mq::detail::integrity_split_override = 0;
+    for (const std::string& e : integrity) {
+      if (integrity_rejects) {
+        CHECK_MESSAGE(e == seen[0], what << " (integrity): '" << e << "' vs '" << seen[0] << "'");
+      } else {
+        CHECK_MESSAGE(e.empty(), what << " (integrity): '" << e << "'");
+      }
     }
   };
   for (const std::size_t target : {std::size_t{3}, block_count / 2, block_count - 1}) {
@@ -238,15 +262,17 @@ TEST_CASE("io: damage anywhere in a large BVH file is found on every load path (
     auto* blocks = reinterpret_cast<Block*>(b.data() + h.sections[3].offset);
     blocks[target].v1_y[0] = std::nextafter(blocks[target].v1_y[0], 1e30f);
     reseal(b);
-    expect(b, "block " + std::to_string(target) + " lane 0: corners of prim", "moved corner in block " + std::to_string(target));
+    expect(b, "block " + std::to_string(target) + " lane 0: corners of prim", "moved corner in block " + std::to_string(target),
+           false);
     b = full;
     blocks = reinterpret_cast<Block*>(b.data() + h.sections[3].offset);
     blocks[target].prim[0] = 0xFFFFFFF0u;
     reseal(b);
-    expect(b, "block " + std::to_string(target) + " lane 0: prim id", "bad prim id in block " + std::to_string(target));
+    expect(b, "block " + std::to_string(target) + " lane 0: prim id", "bad prim id in block " + std::to_string(target),
+           true);
     b = full;
     b[h.sections[3].offset + target * sizeof(Block) + 7] ^= std::byte{0x10};
-    expect(b, "checksum mismatch", "flipped bit in block " + std::to_string(target));
+    expect(b, "checksum mismatch", "flipped bit in block " + std::to_string(target), true);
   }
   {  // the last node: a lane box shrunk below its triangles
     std::vector<std::byte> b = full;
@@ -254,16 +280,16 @@ TEST_CASE("io: damage anywhere in a large BVH file is found on every load path (
     Node& last = nodes[node_count - 1];
     last.hi_x[0] = last.lo_x[0] - 1.0f;
     reseal(b);
-    expect(b, "node " + std::to_string(node_count - 1) + " lane 0", "shrunk box in the last node");
+    expect(b, "node " + std::to_string(node_count - 1) + " lane 0", "shrunk box in the last node", true);  // lo > hi
   }
   {  // the last vertex moved, so its triangles' stored corners no longer match
     std::vector<std::byte> b = full;
     auto* positions = reinterpret_cast<mq::Vec3*>(b.data() + h.sections[0].offset);
     positions[h.sections[0].count - 1].z += 0.25f;
     reseal(b);
-    expect(b, "differ from the mesh", "moved last vertex");
+    expect(b, "differ from the mesh", "moved last vertex", false);
   }
   std::vector<std::byte> tail = full;  // the very last byte of the file
   tail.back() ^= std::byte{1};
-  expect(tail, "checksum mismatch", "flipped last byte");
+  expect(tail, "checksum mismatch", "flipped last byte", true);
 }

@@ -11,7 +11,7 @@
 
 namespace mq {
 
-/// How load_scene obtains the file's bytes. Both validate the whole file identically before returning.
+/// How load_scene obtains the file's bytes. Both validate the file identically before returning.
 enum class LoadMode : std::uint8_t {
   mmap,    ///< map the file read-only and use it in place (zero-copy); the mapping lives as long as the Scene
   memory,  ///< read the file into one owned, 64-byte aligned buffer
@@ -43,17 +43,51 @@ void save_scene(const Scene& scene, const std::string& path);
 /// The tree-file bytes save_scene would write (for tests, fuzzing and custom storage).
 std::vector<std::byte> serialize_scene(const Scene& scene);
 
-/// Loads a tree file written by save_scene. Before returning it checks the magic, version, endianness, layout,
-/// every section's bounds against the file size, every checksum (XXH3-64), every index, child reference, leaf
-/// range, prim id and bound; any damage throws mq::Error naming the file and what/where, and nothing is left
-/// half-built. The Scene shares ownership of the mapping or buffer. `threads` (0 = all hardware threads) run the
-/// checksums and the structural checks side by side; the result, and the error for a damaged file, are the same
-/// for every count.
+/// How much load_scene proves about a tree file before returning it (docs/tree_format.md, "What loading checks").
+enum class Validation : std::uint8_t {
+  /// The default. The header, the section table and every section's XXH3-64 checksum, every mesh index < vertex
+  /// count, and the tree's structure: every child index in range, each node reached exactly once from the root,
+  /// depth bounded, empty lanes with the inverted box and used lanes with lo <= hi (no NaN), every leaf range inside
+  /// the block array and each block in exactly one leaf, every block lane padding or a prim id < triangle count
+  /// whose stored corners are finite (KD-tree: child indices, leaf ranges, prim ids, depth, finite root box).
+  /// Guarantees: any accidental damage (truncation, flipped bits, a wrong version, another file renamed) is an
+  /// error, and no input whatsoever can make a query crash, read out of bounds or fail to terminate. Does not prove
+  /// that the tree answers like a fresh build: a deliberately crafted file with recomputed checksums can load and
+  /// then give wrong answers. Costs about one pass over the file at memory speed.
+  integrity,
+  /// Everything `integrity` checks, plus the semantic proof that the tree answers exactly like a fresh build over
+  /// the stored mesh: every stored triangle bitwise equal to the mesh triangle its prim id names, each prim at most
+  /// once, exactly the finite triangles present, every box containing its triangles (KD-tree: the partition is
+  /// replayed). For files from untrusted sources; several times the cost of `integrity`.
+  full,
+};
+
+/// How load_scene reads and checks a tree file.
+struct LoadOptions {
+  LoadMode mode = LoadMode::mmap;                 ///< ignored by load_scene_from_memory
+  Validation validation = Validation::integrity;  ///< what is proven before the Scene is returned
+  int threads = 0;  ///< 0 = all hardware threads; the result and the error message are the same for every count
+};
+
+/// Loads a tree file written by save_scene, validated as options.validation says (the header, the section bounds
+/// against the file size and every checksum at either level). Any failure throws mq::Error naming the file and
+/// what/where, and nothing is left half-built. The Scene shares ownership of the mapping or buffer. The threads
+/// run the checksums and the checks side by side (small files use one).
+Scene load_scene(const std::string& path, const LoadOptions& options);
+
+/// load_scene(path, {mode, Validation::integrity, threads}).
 Scene load_scene(const std::string& path, LoadMode mode = LoadMode::mmap, int threads = 0);
 
-/// Like load_scene, from bytes in memory (copied into an aligned buffer first). `name` prefixes error messages.
+/// Like load_scene, from bytes in memory (copied into an aligned buffer first; options.mode is ignored). `name`
+/// prefixes error messages.
+Scene load_scene_from_memory(std::span<const std::byte> bytes, const std::string& name, const LoadOptions& options);
+
+/// load_scene_from_memory(bytes, name, {.validation = Validation::integrity, .threads = threads}).
 Scene load_scene_from_memory(std::span<const std::byte> bytes, const std::string& name = "<memory>",
                              int threads = 0);
+
+/// "integrity" or "full".
+const char* to_string(Validation v);
 
 /// The validated header of a tree file (sections are not read). Throws mq::Error like load_scene.
 TreeFileInfo read_tree_info(const std::string& path);

@@ -68,7 +68,10 @@ FileBytes filled_on_demand(std::shared_ptr<AlignedBuffer> buffer, std::span<cons
     });
     *done = size;
   };
-  return {std::move(buffer), bytes, std::move(fetch), std::move(fetch_all)};
+  auto fetch_range = [fill, size](std::size_t from, std::size_t to) { fill(std::min(from, size), std::min(to, size)); };
+  auto fetched_all = [done, size] { *done = size; };
+  return {std::move(buffer), bytes, std::move(fetch), std::move(fetch_all), std::move(fetch_range),
+          std::move(fetched_all)};
 }
 
 }  // namespace
@@ -93,20 +96,18 @@ AlignedBuffer::~AlignedBuffer() { ::munmap(region, region_size); }
 FileBytes map_file(const std::string& path) {
   Descriptor d;
   const std::size_t size = open_regular(path, d);
-  if (size == 0) return {std::make_shared<int>(0), {}, {}, {}};
+  if (size == 0) return {std::make_shared<int>(0), {}, {}, {}, {}, {}};
   auto mapping = std::make_shared<Mapping>();
-  // MAP_POPULATE: validation reads every byte anyway, so fault all pages in with one call instead of one by one.
-#ifdef MAP_POPULATE
-  constexpr int flags = MAP_PRIVATE | MAP_POPULATE;
-#else
+  // No MAP_POPULATE: validation touches every page anyway, and the kernel's fault-around maps a cached file 16 pages
+  // per fault, which costs less than populating page by page (project VM, CPU time of integrity loads, t1: 1.4 MB
+  // file 0.17 -> 0.14 ms, 58 MB file 8.2 -> 7.5 ms; full proof unchanged or slightly faster).
   constexpr int flags = MAP_PRIVATE;
-#endif
   void* p = ::mmap(nullptr, size, PROT_READ, flags, d.fd, 0);
   if (p == MAP_FAILED) throw Error(path + ": cannot map: " + errno_text());
   mapping->data = p;
   mapping->size = size;
   const std::span<const std::byte> bytes(static_cast<const std::byte*>(p), size);
-  return {std::move(mapping), bytes, {}, {}};
+  return {std::move(mapping), bytes, {}, {}, {}, {}};
 }
 
 FileBytes read_file(const std::string& path) {

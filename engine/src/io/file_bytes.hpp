@@ -34,6 +34,15 @@ struct FileBytes {
   std::function<void(std::size_t)> fetch;
   /// Set with fetch: like fetch(bytes.size()), in pieces on the current arena's threads (build/executor.hpp).
   std::function<void()> fetch_all;
+  /// Set with fetch: makes bytes [from, to) valid without recording it, so threads can fill disjoint ranges side by
+  /// side; the caller must cover every byte it reads and then call fetched_all().
+  std::function<void(std::size_t, std::size_t)> fetch_range;
+  /// Set with fetch: records that every byte is valid (after fetch_range covered them all).
+  std::function<void()> fetched_all;
+  /// Makes bytes [from, to) valid (see fetch_range); a no-op for a mapping.
+  void ensure_range(std::size_t from, std::size_t to) const {
+    if (fetch_range && to > from) fetch_range(from, to);
+  }
   /// Makes bytes [0, end) valid (see fetch).
   void ensure(std::size_t end) const {
     if (fetch) fetch(end);

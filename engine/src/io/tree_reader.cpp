@@ -1,5 +1,6 @@
-// load_scene: validates a tree file completely (header, section table, checksums, mesh, structure) and only then
-// builds the Scene on the mapped or buffered bytes. Any failure throws before an object exists.
+// load_scene: validates a tree file (header, section table, checksums, mesh, structure; with Validation::full also
+// the semantic proof) and only then builds the Scene on the mapped or buffered bytes. Any failure throws before an
+// object exists.
 #include <sys/stat.h>
 
 #include <algorithm>
@@ -19,170 +20,13 @@
 #include "io/kdtree_validation.hpp"
 #include "io/file_bytes.hpp"
 #include "io/tree_format.hpp"
+#include "io/tree_sections.hpp"
 #include "meshquery/io.hpp"
 
 namespace mq {
 namespace {
 
-namespace tf = detail::tree_file;
-
-// Fuzzing builds (fuzz/fuzz_flags.cmake) skip the checksum and hash comparisons, as is customary for libFuzzer
-// targets, so mutated inputs reach the structural validation and the queries instead of all failing a checksum.
-#ifdef FUZZING_BUILD_MODE_UNSAFE_FOR_PRODUCTION
-constexpr bool verify_checksums = false;
-#else
-constexpr bool verify_checksums = true;
-#endif
-using tf::FileHeader;
-using tf::SectionEntry;
-using tf::SectionKind;
-
-struct Reader {
-  const std::string& name;
-  [[noreturn]] void fail(const std::string& what) const { throw Error(name + ": " + what); }
-};
-
-std::string n2s(std::uint64_t v) { return std::to_string(v); }
-
-// Checks everything the header alone can tell; `file_size` is the real size of the file.
-FileHeader check_header(std::span<const std::byte> bytes, std::uint64_t file_size, const Reader& r) {
-  if (bytes.size() < sizeof(tf::magic) || std::memcmp(bytes.data(), tf::magic, sizeof(tf::magic)) != 0)
-    r.fail("not a meshquery tree file (no MQTREE magic at offset 0" +
-           std::string(bytes.size() < sizeof(tf::magic) ? ": file shorter than the magic)" : ")"));
-  if (bytes.size() < sizeof(FileHeader))
-    r.fail("truncated: " + n2s(bytes.size()) + " bytes, shorter than the " + n2s(sizeof(FileHeader)) +
-           "-byte header");
-  FileHeader h;
-  std::memcpy(&h, bytes.data(), sizeof(h));
-  if (h.endian != tf::endian_tag)
-    r.fail(h.endian == 0x04030201u ? "written with the other byte order (endian tag at offset 12)"
-                                   : "bad endian tag at offset 12");
-  if (h.version != tree_format_version)
-    r.fail("format version " + n2s(h.version) + " (at offset 8) is " +
-           (h.version < tree_format_version ? "older" : "newer") + " than the version " +
-           n2s(tree_format_version) + " this build reads: rebuild the tree with `meshquery build`");
-  const std::uint64_t stored = h.header_checksum;
-  h.header_checksum = 0;
-  if (verify_checksums && tf::checksum(&h, sizeof(h)) != stored) r.fail("header checksum mismatch (header bytes 0..383 damaged)");
-  h.header_checksum = stored;
-  if (h.header_bytes != sizeof(FileHeader)) r.fail("header size " + n2s(h.header_bytes) + " at offset 16, expected 384");
-  if (h.file_bytes != file_size)
-    r.fail(file_size < h.file_bytes ? "truncated: " + n2s(file_size) + " bytes, the header says " + n2s(h.file_bytes)
-                                    : "trailing bytes: " + n2s(file_size) + " bytes, the header says " +
-                                          n2s(h.file_bytes));
-  if (h.section_count > tf::max_sections) r.fail("section count " + n2s(h.section_count) + " > 8");
-  if (h.structure > static_cast<std::uint8_t>(Structure::kdtree)) r.fail("unknown structure " + n2s(h.structure));
-  return h;
-}
-
-BuildOptions options_of(const FileHeader& h) {
-  BuildOptions o;
-  o.structure = static_cast<Structure>(h.structure);
-  o.width = h.node_width == 0 ? o.width : h.node_width;
-  o.max_leaf_size = static_cast<int>(h.max_leaf_size);
-  o.bins = static_cast<int>(h.bins);
-  o.traversal_cost = h.traversal_cost;
-  o.intersection_cost = h.intersection_cost;
-  return o;
-}
-
-// The section of `kind` (bounds already checked by check_table, checksum by check_checksums) as a span of T;
-// nullopt when absent.
-template <class T>
-std::optional<std::span<const T>> find_section(std::span<const std::byte> bytes, const FileHeader& h, SectionKind kind,
-                                               const Reader& r) {
-  std::optional<std::span<const T>> found;
-  for (std::uint32_t i = 0; i < h.section_count; ++i) {
-    const SectionEntry& e = h.sections[i];
-    if (e.kind != static_cast<std::uint32_t>(kind)) continue;
-    const std::string what = std::string("section ") + tf::section_name(e.kind) + " (table entry " + n2s(i) + ")";
-    if (found) r.fail(what + ": appears twice");
-    if (e.element_bytes != sizeof(T))
-      r.fail(what + ": element size " + n2s(e.element_bytes) + ", this build expects " + n2s(sizeof(T)));
-    const std::byte* data = bytes.data() + e.offset;
-    found = std::span<const T>(reinterpret_cast<const T*>(data), e.count);
-  }
-  return found;
-}
-
-template <class T>
-std::span<const T> require_section(std::span<const std::byte> bytes, const FileHeader& h, SectionKind kind,
-                                   const Reader& r) {
-  auto s = find_section<T>(bytes, h, kind, r);
-  if (!s) r.fail(std::string("missing section ") + tf::section_name(static_cast<std::uint32_t>(kind)));
-  return *s;
-}
-
-// The element size this build uses for a section kind (0 for an unknown kind or width).
-std::uint32_t expected_element_bytes(std::uint32_t kind, std::uint8_t width) {
-  switch (static_cast<SectionKind>(kind)) {
-    case SectionKind::positions: return sizeof(Vec3);
-    case SectionKind::indices: return sizeof(std::uint32_t);
-    case SectionKind::bvh_nodes:
-      return width == 4 ? sizeof(detail::WideNode<4>) : width == 8 ? sizeof(detail::WideNode<8>) : 0;
-    case SectionKind::bvh_blocks:
-      return width == 4 ? sizeof(detail::TriangleBlock<4>) : width == 8 ? sizeof(detail::TriangleBlock<8>) : 0;
-    case SectionKind::kd_nodes: return sizeof(detail::KdNode);
-    case SectionKind::kd_prims: return sizeof(std::uint32_t);
-    case SectionKind::kd_bounds: return sizeof(Aabb);
-  }
-  return 0;
-}
-
-// Every table entry: a known kind with this build's element size, aligned, inside the file (overflow-safe), and
-// no two entries overlapping.
-void check_table(std::span<const std::byte> bytes, const FileHeader& h, const Reader& r) {
-  if (h.structure == static_cast<std::uint8_t>(Structure::bvh) && h.node_width != 4 && h.node_width != 8)
-    r.fail("unsupported node width " + n2s(h.node_width) + " (at offset 25)");
-  for (std::uint32_t i = 0; i < h.section_count; ++i) {
-    const SectionEntry& e = h.sections[i];
-    const std::string what = std::string("section ") + tf::section_name(e.kind) + " (table entry " + n2s(i) + ")";
-    if (std::strcmp(tf::section_name(e.kind), "unknown") == 0) r.fail(what + ": unknown kind " + n2s(e.kind));
-    if (expected_element_bytes(e.kind, h.node_width) == 0)
-      r.fail(what + ": not valid with node width " + n2s(h.node_width) + " (at offset 25)");
-    if (e.element_bytes != expected_element_bytes(e.kind, h.node_width))
-      r.fail(what + ": element size " + n2s(e.element_bytes) + ", this build expects " +
-             n2s(expected_element_bytes(e.kind, h.node_width)));
-    if (e.offset % tf::alignment != 0 || e.offset < sizeof(FileHeader) || e.offset > bytes.size())
-      r.fail(what + ": bad offset " + n2s(e.offset));
-    if (e.count > (bytes.size() - e.offset) / e.element_bytes)
-      r.fail(what + ": " + n2s(e.count) + " elements of " + n2s(e.element_bytes) + " bytes at offset " +
-             n2s(e.offset) + " run past the end of the " + n2s(bytes.size()) + "-byte file");
-  }
-  for (std::uint32_t i = 0; i < h.section_count; ++i)
-    for (std::uint32_t j = i + 1; j < h.section_count; ++j) {
-      const SectionEntry& a = h.sections[i];
-      const SectionEntry& b = h.sections[j];
-      const std::uint64_t a_end = a.offset + a.count * a.element_bytes, b_end = b.offset + b.count * b.element_bytes;
-      if (a.offset < b_end && b.offset < a_end) r.fail("sections " + n2s(i) + " and " + n2s(j) + " overlap");
-    }
-}
-
-// Bytes outside the header and the sections (alignment padding) must be zero, so no byte of the file goes
-// unchecked: a flipped bit anywhere is an error.
-void check_padding(std::span<const std::byte> bytes, const FileHeader& h, const Reader& r) {
-  std::vector<std::pair<std::uint64_t, std::uint64_t>> used{{0, sizeof(FileHeader)}};
-  for (std::uint32_t i = 0; i < h.section_count; ++i)
-    used.emplace_back(h.sections[i].offset, h.sections[i].offset + h.sections[i].count * h.sections[i].element_bytes);
-  std::sort(used.begin(), used.end());
-  std::uint64_t pos = 0;
-  auto check_gap = [&](std::uint64_t from, std::uint64_t to) {
-    for (std::uint64_t b = from; b < to; ++b)
-      if (bytes[b] != std::byte{0}) r.fail("non-zero padding byte at offset " + n2s(b));
-  };
-  for (const auto& [begin, end] : used) {
-    if (begin > pos) check_gap(pos, begin);
-    pos = std::max(pos, end);
-  }
-  check_gap(pos, bytes.size());
-}
-
-void fail_checksum(const FileHeader& h, std::uint32_t i, const Reader& r) {
-  const SectionEntry& e = h.sections[i];
-  r.fail(std::string("section ") + tf::section_name(e.kind) + " (table entry " + n2s(i) +
-         "): checksum mismatch (bytes " + n2s(e.offset) + ".." + n2s(e.offset + e.count * e.element_bytes) +
-         " damaged)");
-}
+using namespace detail::tree_read;
 
 // Every section's XXH3 checksum, the sections hashed in parallel; the first mismatch in table order is reported.
 void check_checksums(std::span<const std::byte> bytes, const FileHeader& h, const Reader& r) {
@@ -320,13 +164,14 @@ Scene make_scene(const detail::FileBytes& file, const FileHeader& h, const Reade
 // structural validation: one after the other on one thread, side by side on more. The structural checks are safe
 // on damaged bytes (fuzzing runs them without checksums), and a checksum failure is reported in preference to a
 // structural one, so the error is the same for every thread count.
-Scene parse(const detail::FileBytes& file, const std::string& name, int threads) {
+Scene parse(const detail::FileBytes& file, const std::string& name, Validation validation, int threads) {
   const Reader r{name};
   const std::span<const std::byte> bytes = file.bytes;
   file.ensure(sizeof(FileHeader));
   const FileHeader h = check_header(bytes, bytes.size(), r);
   check_table(bytes, h, r);
   return detail::with_threads(threads, [&] {
+    if (validation == Validation::integrity) return detail::tree_read::parse_integrity(file, h, r, threads);
     if (detail::resolve_threads(threads) == 1) {
       // One pass over the bytes: each piece is read (memory mode), hashed and checked in turn while it is in
       // cache. Errors are reported in the same order of preference as on more threads: padding, then checksums,
@@ -372,14 +217,24 @@ Scene parse(const detail::FileBytes& file, const std::string& name, int threads)
 
 }  // namespace
 
+Scene load_scene(const std::string& path, const LoadOptions& options) {
+  const detail::FileBytes file = options.mode == LoadMode::mmap ? detail::map_file(path) : detail::read_file(path);
+  return parse(file, path, options.validation, options.threads);
+}
+
 Scene load_scene(const std::string& path, LoadMode mode, int threads) {
-  const detail::FileBytes file = mode == LoadMode::mmap ? detail::map_file(path) : detail::read_file(path);
-  return parse(file, path, threads);
+  return load_scene(path, LoadOptions{.mode = mode, .validation = Validation::integrity, .threads = threads});
+}
+
+Scene load_scene_from_memory(std::span<const std::byte> bytes, const std::string& name, const LoadOptions& options) {
+  return parse(detail::copy_to_aligned(bytes), name, options.validation, options.threads);
 }
 
 Scene load_scene_from_memory(std::span<const std::byte> bytes, const std::string& name, int threads) {
-  return parse(detail::copy_to_aligned(bytes), name, threads);
+  return load_scene_from_memory(bytes, name, LoadOptions{.validation = Validation::integrity, .threads = threads});
 }
+
+const char* to_string(Validation v) { return v == Validation::full ? "full" : "integrity"; }
 
 TreeFileInfo read_tree_info(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
