@@ -68,7 +68,10 @@ run 0 build quad.off -o quad.tree --width 4 --leaf-size 2 --threads 1
 last_json '"command":"build"' '"count":3' '"build_seconds":' '"threads":1'
 [ -s quad.tree ] || fail "build wrote no tree"
 run 0 info quad.tree
-last_json '"command":"info"' '"kind":"tree"' '"width":4' '"triangles":3' '"load_seconds":'
+last_json '"command":"info"' '"kind":"tree"' '"width":4' '"triangles":3' '"load_seconds":' '"validation":"integrity"'
+run 0 info quad.tree --validate full
+last_json '"command":"info"' '"kind":"tree"' '"validation":"full"'
+run 2 info quad.tree --validate paranoid
 
 echo "== trace (mesh and tree agree; hits exact)"
 for structure in bvh naive bbox kdtree; do
@@ -76,6 +79,10 @@ for structure in bvh naive bbox kdtree; do
   last_json '"command":"trace"' '"count":3' '"seconds":' '"per_second":' '"threads":2' '"build_seconds":'
 done
 run 0 trace quad.tree --rays rays.bin -o hits_tree.bin
+last_json '"command":"trace"' '"validation":"integrity"'
+run 0 trace quad.tree --rays rays.bin -o hits_tree_full.bin --validate full
+last_json '"command":"trace"' '"validation":"full"'
+cmp -s hits_tree.bin hits_tree_full.bin || fail "hits differ between --validate integrity and full"
 last_json '"command":"trace"' '"count":3' '"load_seconds":'
 [ "$(stat -c %s hits_tree.bin)" -eq 48 ] || fail "HITS file is not 3 x 16 bytes"
 for s in bvh naive bbox kdtree; do cmp -s hits_tree.bin hits_$s.bin || fail "tree and $s mesh hits differ"; done
@@ -140,6 +147,8 @@ run 1 info cut.tree; err_has "cut.tree"
 run 1 trace cut.tree --rays rays.bin -o x.bin; err_has "truncated"
 cp quad.tree flip.tree && printf '\x55' | dd of=flip.tree bs=1 seek=700 conv=notrunc 2>/dev/null
 run 1 trace flip.tree --rays rays.bin -o x.bin; err_has "flip.tree"
+run 1 trace flip.tree --rays rays.bin -o x.bin --validate full; err_has "flip.tree"
+run 1 info cut.tree --validate full; err_has "cut.tree"
 printf 'this is not a mesh at all\n' > garbage.ply
 run 1 info garbage.ply; err_has garbage.ply
 # PLY goes to our own reader: a cut-short end_header (Assimp 5.2 looped forever on it) and a count far larger than

@@ -25,12 +25,15 @@ struct OpenedScene {
   mq::Scene scene;
   bool loaded = false;   ///< true: a tree file was loaded
   double seconds = 0.0;  ///< build or load time
+  mq::Validation validation = mq::Validation::integrity;  ///< how a loaded tree was validated
 };
 
-/// SCENE argument: a tree file (recognised by its magic) is loaded by mmap; anything else is imported as a mesh and
-/// built with `options`. When a tree is loaded, `structure_requested` (if set) must match its structure.
+/// SCENE argument: a tree file (recognised by its magic) is loaded by mmap, validated at `validation`; anything else
+/// is imported as a mesh and built with `options`. When a tree is loaded, `structure_requested` (if set) must match
+/// its structure.
 OpenedScene open_scene(const std::string& path, const mq::BuildOptions& options,
-                       const std::string& structure_requested = "");
+                       const std::string& structure_requested = "",
+                       mq::Validation validation = mq::Validation::integrity);
 
 /// Imports a mesh file; errors name the file.
 mq::Mesh load_mesh(const std::string& path);
@@ -41,6 +44,10 @@ mq::BuildOptions scene_build_options(const std::string& structure, int threads);
 /// The options several commands share, registered the same way everywhere.
 void add_threads_option(CLI::App& cmd, int& threads);
 void add_kernel_option(CLI::App& cmd, std::string& kernel);
+/// --validate integrity|full: how a tree file given as SCENE is validated on load (default integrity).
+void add_validate_option(CLI::App& cmd, std::string& validate);
+/// The mq::Validation a --validate value names ("integrity" or "full", checked by add_validate_option).
+mq::Validation validation_of(const std::string& validate);
 void add_structure_option(CLI::App& cmd, std::string& structure,
                           const char* help = "structure to build when SCENE is a mesh (default bvh)");
 
@@ -97,7 +104,11 @@ class JsonReport {
   /// A 64-bit value as 16 hex digits (a string).
   JsonReport& add_hex(const std::string& key, std::uint64_t value);
   /// build_seconds or load_seconds.
-  JsonReport& add_origin(const OpenedScene& s) { return add(s.loaded ? "load_seconds" : "build_seconds", s.seconds); }
+  /// build_seconds or load_seconds (and validation: the level a loaded tree was validated at).
+  JsonReport& add_origin(const OpenedScene& s) {
+    if (s.loaded) add("validation", mq::to_string(s.validation));
+    return add(s.loaded ? "load_seconds" : "build_seconds", s.seconds);
+  }
   void print() const;
 
  private:

@@ -10,6 +10,7 @@ namespace mqcli {
 namespace {
 
 struct ClosestArgs {
+  std::string validate = "integrity";
   std::string scene, points, output, structure;
   float max_dist = mq::inf;
   int threads = 0;
@@ -19,7 +20,7 @@ void run_closest(const ClosestArgs& a) {
   if (!(a.max_dist >= 0.0f)) throw UsageError("--max-dist must be >= 0");
   const mq::BuildOptions build = scene_build_options(a.structure, a.threads);
   const std::vector<mq::Vec3> points = read_records<mq::Vec3>(a.points, "POINTS");
-  const OpenedScene s = open_scene(a.scene, build, a.structure);
+  const OpenedScene s = open_scene(a.scene, build, a.structure, validation_of(a.validate));
 
   std::vector<mq::ClosestPoint> out(points.size());
   const auto start = std::chrono::steady_clock::now();
@@ -48,6 +49,7 @@ void add_closest_command(CLI::App& app) {
   cmd->add_option("-o,--output", args->output, "OUT file: 32-byte records cx cy cz distance u v prim 0")->required();
   cmd->add_option("--max-dist", args->max_dist, "search radius (default: unlimited)");
   add_structure_option(*cmd, args->structure);
+  add_validate_option(*cmd, args->validate);
   add_threads_option(*cmd, args->threads);
   cmd->callback([args] { run_closest(*args); });
 }

@@ -10,7 +10,7 @@ namespace mqcli {
 namespace {
 
 struct CollideArgs {
-  std::string a, b, output, structure;
+  std::string a, b, output, structure, validate = "integrity";
   std::vector<float> transform;
   int threads = 0;
 };
@@ -31,8 +31,8 @@ mq::Transform parse_transform(const std::vector<float>& m) {
 void run_collide(const CollideArgs& a) {
   const mq::Transform b_to_a = parse_transform(a.transform);
   const mq::BuildOptions build = scene_build_options(a.structure, a.threads);
-  const OpenedScene sa = open_scene(a.a, build, a.structure);
-  const OpenedScene sb = open_scene(a.b, build, a.structure);
+  const OpenedScene sa = open_scene(a.a, build, a.structure, validation_of(a.validate));
+  const OpenedScene sb = open_scene(a.b, build, a.structure, validation_of(a.validate));
 
   const auto start = std::chrono::steady_clock::now();
   const std::vector<mq::PrimPair> pairs =
@@ -47,7 +47,7 @@ void run_collide(const CollideArgs& a) {
   double build_seconds = 0, load_seconds = 0;
   for (const OpenedScene* s : {&sa, &sb}) (s->loaded ? load_seconds : build_seconds) += s->seconds;
   if (!sa.loaded || !sb.loaded) r.add("build_seconds", build_seconds);
-  if (sa.loaded || sb.loaded) r.add("load_seconds", load_seconds);
+  if (sa.loaded || sb.loaded) r.add("load_seconds", load_seconds).add("validation", a.validate);
   r.add("triangles_a", static_cast<std::uint64_t>(sa.scene.mesh().triangle_count()));
   r.add("triangles_b", static_cast<std::uint64_t>(sb.scene.mesh().triangle_count()));
   r.add("structure", mq::to_string(sa.scene.structure()));
@@ -65,6 +65,7 @@ void add_collide_command(CLI::App& app) {
   cmd->add_option("--transform-b", args->transform, "row-major 4x4 matrix applied to B's vertices (16 numbers)")
       ->expected(16);
   add_structure_option(*cmd, args->structure, "structure to build for mesh files (default bvh)");
+  add_validate_option(*cmd, args->validate);
   add_threads_option(*cmd, args->threads);
   cmd->callback([args] { run_collide(*args); });
 }

@@ -40,6 +40,17 @@ void add_threads_option(CLI::App& cmd, int& threads) {
   cmd.add_option("--threads", threads, "worker threads, 0 = all")->check(CLI::NonNegativeNumber);
 }
 
+void add_validate_option(CLI::App& cmd, std::string& validate) {
+  cmd.add_option("--validate", validate,
+                 "how a tree file is checked on load: integrity (default: checksums and structure, safe for any "
+                 "input) or full (also proves the tree answers like a fresh build; slower)")
+      ->check(CLI::IsMember({"integrity", "full"}));
+}
+
+mq::Validation validation_of(const std::string& validate) {
+  return validate == "full" ? mq::Validation::full : mq::Validation::integrity;
+}
+
 void add_kernel_option(CLI::App& cmd, std::string& kernel) {
   cmd.add_option("--kernel", kernel, "ray kernel")->check(CLI::IsMember({"auto", "single", "packet8", "packet16"}));
 }
@@ -97,12 +108,13 @@ mq::Scene build_with_progress(mq::Mesh mesh, const mq::BuildOptions& options) {
 }
 
 OpenedScene open_scene(const std::string& path, const mq::BuildOptions& options,
-                       const std::string& structure_requested) {
+                       const std::string& structure_requested, mq::Validation validation) {
   OpenedScene out;
   const auto start = std::chrono::steady_clock::now();
   if (mq::is_tree_file(path)) {
-    out.scene = mq::load_scene(path, mq::LoadMode::mmap);
+    out.scene = mq::load_scene(path, {.mode = mq::LoadMode::mmap, .validation = validation});
     out.loaded = true;
+    out.validation = validation;
     out.seconds = seconds_since(start);
     if (!structure_requested.empty() && structure_requested != mq::to_string(out.scene.structure()))
       throw UsageError("--structure " + structure_requested + " given, but " + path + " is a prebuilt " +

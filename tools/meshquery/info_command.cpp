@@ -9,6 +9,7 @@ namespace {
 
 struct InfoArgs {
   std::string input;
+  std::string validate = "integrity";
 };
 
 void add_bounds(JsonReport& r, const mq::Aabb& box) {
@@ -16,10 +17,10 @@ void add_bounds(JsonReport& r, const mq::Aabb& box) {
   r.add("hi_x", box.hi.x).add("hi_y", box.hi.y).add("hi_z", box.hi.z);
 }
 
-void info_tree(const std::string& path) {
+void info_tree(const std::string& path, mq::Validation validation) {
   const mq::TreeFileInfo h = mq::read_tree_info(path);
   const auto start = std::chrono::steady_clock::now();
-  const mq::Scene scene = mq::load_scene(path, mq::LoadMode::mmap);  // full validation
+  const mq::Scene scene = mq::load_scene(path, {.mode = mq::LoadMode::mmap, .validation = validation});
   const double load_seconds = seconds_since(start);
   const mq::SceneStats st = scene.stats();
   std::printf("%s: meshquery tree file, format version %u, %llu bytes\n", path.c_str(), h.version,
@@ -34,10 +35,11 @@ void info_tree(const std::string& path) {
   for (std::size_t k = 0; k < st.leaf_size_histogram.size(); ++k)
     if (st.leaf_size_histogram[k] != 0)
       std::printf(" %zu:%llu", k, static_cast<unsigned long long>(st.leaf_size_histogram[k]));
-  std::printf("\n  validated and loaded (mmap) in %.6f s\n", load_seconds);
+  std::printf("\n  validated (%s) and loaded (mmap) in %.6f s\n", mq::to_string(validation), load_seconds);
   JsonReport r("info");
   r.add("kind", "tree").add("file", path).add("version", static_cast<std::uint64_t>(h.version));
   r.add("count", h.triangles).add("load_seconds", load_seconds).add("threads", 1);
+  r.add("validation", mq::to_string(validation));
   r.add("structure", mq::to_string(st.structure)).add("width", st.width).add("triangles", st.triangles);
   r.add("vertices", h.vertices).add("referenced_triangles", st.referenced_triangles).add("nodes", st.nodes);
   r.add("leaves", st.leaves).add("depth", st.depth).add("sah_cost", st.sah_cost).add("bytes", st.bytes);
@@ -76,7 +78,10 @@ void add_info_command(CLI::App& app) {
   auto args = std::make_shared<InfoArgs>();
   CLI::App* cmd = app.add_subcommand("info", "Print statistics of a tree file or a mesh file");
   cmd->add_option("FILE", args->input, "tree or mesh file")->required();
-  cmd->callback([args] { mq::is_tree_file(args->input) ? info_tree(args->input) : info_mesh(args->input); });
+  add_validate_option(*cmd, args->validate);
+  cmd->callback([args] {
+    mq::is_tree_file(args->input) ? info_tree(args->input, validation_of(args->validate)) : info_mesh(args->input);
+  });
 }
 
 }  // namespace mqcli

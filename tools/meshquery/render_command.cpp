@@ -16,6 +16,7 @@ namespace mqcli {
 namespace {
 
 struct RenderArgs {
+  std::string validate = "integrity";
   std::string scene, output, size = "1024x768", shade = "ao", structure, kernel = "auto";
   std::vector<float> eye, target, up;
   float fov = 40.0f, ao_radius = 0.15f;
@@ -97,7 +98,7 @@ void run_render(const RenderArgs& a) {
     s.scene = build_with_progress(default_scene(), build);
     s.seconds = seconds_since(start);
   } else {
-    s = open_scene(a.scene, build, a.structure);
+    s = open_scene(a.scene, build, a.structure, validation_of(a.validate));
   }
   const mq::Mesh& mesh = s.scene.mesh();
   const mq::Aabb box = framed_bounds(mesh);
@@ -199,6 +200,7 @@ void add_render_command(CLI::App& app) {
   cmd->add_option("--fov", args->fov, "vertical field of view in degrees (default 40)");
   add_kernel_option(*cmd, args->kernel);
   add_structure_option(*cmd, args->structure);
+  add_validate_option(*cmd, args->validate);
   add_threads_option(*cmd, args->threads);
   cmd->callback([args] { run_render(*args); });
 }

@@ -9,6 +9,7 @@ namespace mqcli {
 namespace {
 
 struct TraceArgs {
+  std::string validate = "integrity";
   std::string scene, rays, output, kernel = "auto", structure;
   bool occluded = false;
   int threads = 0;
@@ -18,7 +19,7 @@ void run_trace(const TraceArgs& a) {
   const mq::BuildOptions build = scene_build_options(a.structure, a.threads);
   const mq::QueryOptions query{mq::parse_kernel(a.kernel), a.threads};
   const std::vector<mq::Ray> rays = read_records<mq::Ray>(a.rays, "RAYS");  // before the (slow) build
-  const OpenedScene s = open_scene(a.scene, build, a.structure);
+  const OpenedScene s = open_scene(a.scene, build, a.structure, validation_of(a.validate));
 
   const auto start = std::chrono::steady_clock::now();
   double seconds = 0;
@@ -58,6 +59,7 @@ void add_trace_command(CLI::App& app) {
   cmd->add_flag("--occluded", args->occluded, "any-hit queries: 1 byte per ray, 1 = occluded");
   add_kernel_option(*cmd, args->kernel);
   add_structure_option(*cmd, args->structure);
+  add_validate_option(*cmd, args->validate);
   add_threads_option(*cmd, args->threads);
   cmd->callback([args] { run_trace(*args); });
 }
