@@ -1,6 +1,7 @@
-// Tree-file load cases: loading a prebuilt BVH8 tree file (mmap and into memory, both fully validated) against
-// building the same tree (the CLI issue's target: load at least 20x faster than build). Needs mq::save_scene /
-// mq::load_scene from io.hpp (MQB_HAVE_IO, detected at configure time).
+// Tree-file load cases: loading a prebuilt BVH8 tree file (mmap and into memory) at both validation levels against
+// building the same tree. The target (the CLI issue's: load at least 20x faster than build) is on the default level,
+// Validation::integrity (checksums and structure); the full semantic proof (Validation::full) is reported without a
+// target. Needs mq::save_scene / mq::load_scene from io.hpp (MQB_HAVE_IO, detected at configure time).
 #include <filesystem>
 #include <set>
 
@@ -51,9 +52,14 @@ void check_loaded(const std::string& name, const std::string& scene, const mq::S
   record_check(name + " vs the built tree", c.checked, c.mismatches, c.detail);
 }
 
-std::string add_load_case(const std::string& scene, mq::LoadMode mode, int threads) {
-  const std::string name =
-      case_name("load", scene, mode == mq::LoadMode::mmap ? "mq.bvh8.mmap" : "mq.bvh8.memory", threads);
+// "mq.bvh8.integrity.mmap", "mq.bvh8.full.memory", ...
+std::string load_impl(mq::LoadMode mode, mq::Validation validation) {
+  return std::string("mq.bvh8.") + mq::to_string(validation) + (mode == mq::LoadMode::mmap ? ".mmap" : ".memory");
+}
+
+std::string add_load_case(const std::string& scene, mq::LoadMode mode, mq::Validation validation, int threads) {
+  const std::string name = case_name("load", scene, load_impl(mode, validation), threads);
+  const mq::LoadOptions options{.mode = mode, .validation = validation, .threads = threads};
   add_case(name, [=](benchmark::State& st) {
     std::string error;
     std::string path;
@@ -61,7 +67,7 @@ std::string add_load_case(const std::string& scene, mq::LoadMode mode, int threa
     if (path.empty()) return st.SkipWithError(("meshquery: " + error).c_str());
     std::optional<mq::Scene> loaded;
     if (!try_mq(st, [&] {
-          loaded = mq::load_scene(path, mode, threads);
+          loaded = mq::load_scene(path, options);
           check_loaded(name, scene, *loaded);
         }))
       return;
@@ -69,7 +75,7 @@ std::string add_load_case(const std::string& scene, mq::LoadMode mode, int threa
       st.PauseTiming();
       loaded.reset();
       st.ResumeTiming();
-      loaded = mq::load_scene(path, mode, threads);
+      loaded = mq::load_scene(path, options);
     }
     st.counters["MiB"] = static_cast<double>(std::filesystem::file_size(path)) / (1024.0 * 1024.0);
   });
@@ -80,25 +86,28 @@ std::string add_load_case(const std::string& scene, mq::LoadMode mode, int threa
 
 void register_load_cases(const SceneCases& s) {
   const std::vector<int> ts = thread_counts();
-  // Load and build on the same number of threads.
-  for (mq::LoadMode mode : {mq::LoadMode::mmap, mq::LoadMode::memory}) {
-    const char* m = mode == mq::LoadMode::mmap ? "mmap" : "memory";
-    for (int t : ts) {
-      const std::string name = add_load_case(s.scene, mode, t);
-      add_ratio(std::string("load (") + m + ") vs build bvh8, " + s.scene + " t" + std::to_string(t), name,
-                case_name("build", s.scene, "mq.bvh8", t), 20);
+  // Load and build on the same number of threads; the 20x target on the default level only.
+  for (mq::Validation v : {mq::Validation::integrity, mq::Validation::full})
+    for (mq::LoadMode mode : {mq::LoadMode::mmap, mq::LoadMode::memory}) {
+      const std::string m = std::string(mode == mq::LoadMode::mmap ? "mmap" : "memory") + ", " +
+                            (v == mq::Validation::integrity ? "integrity" : "full proof");
+      for (int t : ts) {
+        const std::string name = add_load_case(s.scene, mode, v, t);
+        add_ratio("load (" + m + ") vs build bvh8, " + s.scene + " t" + std::to_string(t), name,
+                  case_name("build", s.scene, "mq.bvh8", t), v == mq::Validation::integrity ? 20 : 0);
+      }
     }
-  }
 }
 
 #else
 
 void register_load_cases(const SceneCases& s) {
-  const std::string name = case_name("load", s.scene, "mq.bvh8.mmap", 1);
+  const std::string name = case_name("load", s.scene, "mq.bvh8.integrity.mmap", 1);
   add_case(name, [](benchmark::State& st) {
     st.SkipWithError("meshquery: tree files (mq::load_scene in io.hpp) had not landed when this was configured");
   });
-  add_ratio("load (mmap) vs build bvh8, " + s.scene + " build t1", name, case_name("build", s.scene, "mq.bvh8", 1), 20);
+  add_ratio("load (mmap, integrity) vs build bvh8, " + s.scene + " t1", name, case_name("build", s.scene, "mq.bvh8", 1),
+            20);
 }
 
 #endif
