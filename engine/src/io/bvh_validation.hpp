@@ -1,5 +1,6 @@
 #pragma once
-// Structural validation of BVH arrays read from a tree file, before any query can touch them.
+// The full proof (mq::Validation::full) over BVH arrays read from a tree file, before any query can touch them: the
+// structure (as bvh_integrity.hpp) plus that the tree answers exactly like a fresh build over the mesh.
 #include <atomic>
 #include <cstddef>
 #include <functional>
