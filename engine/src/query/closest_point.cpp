@@ -74,8 +74,7 @@ struct Best {
   /// Decides lane i of blk (a real lane) with the reference; true when it became the best. Real lanes hold only
   /// usable triangles (the reference's precondition): the builder stores no other (build/prim_refs.cpp,
   /// is_buildable) and a tree file that does is rejected on load at either validation level (io/bvh_integrity.cpp,
-  /// io/bvh_validation.cpp); testing it again here
-  /// cost 3% of a query's instructions.
+  /// io/bvh_validation.cpp); testing it again here cost 3% of a query's instructions.
   bool offer(const TriangleBlock<W>& blk, int i, const DVec3& pd) {
     const Triangle t = lane_triangle(blk, i);
     assert(is_usable(t.v0) && is_usable(t.v1) && is_usable(t.v2));
