@@ -52,7 +52,10 @@ struct Checker {
       : mesh(m), a(arrays), max_leaf_size(leaf), prim_seen(m.triangle_count()), node_seen(arrays.nodes.size()),
         block_seen(arrays.blocks.size()) {}
 
-  void node(std::uint32_t index, int level) {
+  /// Returns the union of the subtree's triangle boxes; every lane's box must equal its subtree's union exactly
+  /// (the builder's bounds are the corners' float min/max, also when a split was planned from a sample).
+  Aabb node(std::uint32_t index, int level) {
+    Aabb all;
     REQUIRE(index < a.nodes.size());
     ++node_seen[index];
     depth = std::max(depth, level);
@@ -73,21 +76,26 @@ struct Checker {
       }
       ++used;
       REQUIRE_FALSE(box.is_empty());
+      Aabb sub;
       if (ChildRef::is_inner(ref)) {
         const WideNode<W>& c = a.nodes[ChildRef::node_index(ref)];
         for (int j = 0; j < W; ++j)
           if (!ChildRef::is_empty(c.child[j])) CHECK(contains(box, lane_box(c, j)));  // parent contains children
-        node(ChildRef::node_index(ref), level + 1);
+        sub = node(ChildRef::node_index(ref), level + 1);
       } else {
-        leaf(ref, box);
+        sub = leaf(ref, box);
       }
+      CHECK_MESSAGE((sub.lo == box.lo && sub.hi == box.hi), "node ", index, " lane ", i, ": box not tight");
+      all.grow(sub);
     }
     // Lanes are filled from lane 0; only a single-leaf root may have one child.
     CHECK(used >= (index == 0 ? 1 : 2));
     for (int i = 0; i < used; ++i) CHECK_FALSE(ChildRef::is_empty(n.child[i]));
+    return all;
   }
 
-  void leaf(std::uint32_t ref, const Aabb& box) {
+  Aabb leaf(std::uint32_t ref, const Aabb& box) {
+    Aabb all;
     const std::uint32_t first = ChildRef::first_block(ref), count = ChildRef::block_count(ref);
     REQUIRE(count >= 1);
     REQUIRE(count <= ChildRef::max_leaf_blocks);
@@ -115,10 +123,12 @@ struct Checker {
         const Triangle t = mesh.triangle(blk.prim[l]);  // the mesh's exact vertices
         CHECK((t.v0 == v0 && t.v1 == v1 && t.v2 == v2));
         CHECK((contains(box, v0) && contains(box, v1) && contains(box, v2)));  // the box contains its triangles
+        all.grow(v0), all.grow(v1), all.grow(v2);
       }
     }
     CHECK(tris <= max_leaf_size);
     CHECK(static_cast<std::uint32_t>((tris + W - 1) / W) == count);
+    return all;
   }
 };
 
@@ -179,6 +189,16 @@ TEST_CASE_TEMPLATE("bvh build: structural invariants on the standard scenes", WT
     CAPTURE(name);
     check_tree<W>(mesh);
   }
+}
+
+TEST_CASE_TEMPLATE("bvh build: big scenes (splits planned from samples) keep exact, tight bounds", WT,
+                   std::integral_constant<int, 4>, std::integral_constant<int, 8>) {
+  constexpr int W = WT::value;
+  check_tree<W>(test::random_soup(31, 120000, 1.0f, {}, 0.02f));
+  check_tree<W>(test::sphere(150, 150, 1.0f, {}, 0.0f, 4));
+  BuildOptions few_bins;
+  few_bins.bins = 2;
+  check_tree<W>(test::random_soup(32, 40000, 1.0f, {1e5f, 0, 0}, 0.5f), few_bins);
 }
 
 TEST_CASE_TEMPLATE("bvh build: options (bins, leaf sizes, costs)", WT, std::integral_constant<int, 4>,

@@ -1,5 +1,6 @@
 // The binned-SAH kernels against plain scalar references: bucket contents, the plane sweep (cost, axis, plane,
-// sides) and the two-pass partition (the exact order a sequential Hoare partition gives).
+// sides), the two-pass partition (the exact order a sequential Hoare partition gives) and, for ranges planned from a
+// sample (sah_bins.hpp, bin_stride), strided binning and the exact child boxes the partition then computes.
 #include <doctest/doctest.h>
 
 #include <algorithm>
@@ -83,6 +84,7 @@ std::vector<PrimRef> refs_of(const Mesh& mesh, BuildBox& box, BuildBox& cbox) {
 std::vector<Mesh> sah_meshes() {
   std::vector<Mesh> m;
   for (std::size_t n : {2, 7, 63, 64, 65, 200, 1000, 5000}) m.push_back(test::random_soup(n * 31 + 1, n));
+  m.push_back(test::random_soup(5, 20000));  // >= sampled_bin_threshold: planned from a sample
   m.push_back(test::random_soup(9, 70000, 1.0f, {}, 0.02f));  // >= 65536: the parallel bin / classify paths
   m.push_back(test::duplicates(300));
   m.push_back(test::slivers(4, 2000));
@@ -103,8 +105,21 @@ TEST_CASE("binned sah: buckets and sweep equal the scalar reference") {
         CAPTURE(bw);
         const Binner binner(cbox, bins);
         Bins got;
-        bin_refs(refs.data(), 0, refs.size(), binner, got);
+        bin_refs(refs.data(), refs.size(), 1, binner, got);
         const RefBins want = reference_bins(refs, binner);
+        for (std::size_t stride : {std::size_t{3}, std::size_t{64}}) {  // sampled binning: every stride-th reference
+          std::vector<PrimRef> sample;
+          for (std::size_t q = 0; q + stride <= refs.size(); q += stride) sample.push_back(refs[q]);
+          Bins strided;
+          bin_refs(refs.data(), refs.size() / stride, stride, binner, strided);
+          const RefBins want_sample = reference_bins(sample, binner);
+          for (int a = 0; a < 3; ++a)
+            for (int k = 0; k < bins; ++k) {
+              REQUIRE(strided.count[a][k] == want_sample.count[a][k]);
+              if (want_sample.count[a][k] != 0)
+                REQUIRE(same_xyz(from_neg_box(strided.box[a][k]), want_sample.box[a][k]));
+            }
+        }
         for (int a = 0; a < 3; ++a)
           for (int k = 0; k < bins; ++k) {
             REQUIRE(got.count[a][k] == want.count[a][k]);
@@ -162,11 +177,16 @@ TEST_CASE("binned sah: partition gives the sequential Hoare order") {
       if (i >= j) break;
       std::swap(want[i++], want[--j]);
     }
-    BuildBox lc, rc;
+    BuildBox lc, rc, lb, rb;
     for (std::size_t q = 0; q < want.size(); ++q) {
       const float c[4] = {want[q].centroid(0), want[q].centroid(1), want[q].centroid(2), 0.0f};
       (q < i ? lc : rc).grow_point(c);
+      (q < i ? lb : rb).grow(want[q].box);
     }
+    // Ranges from sampled_bin_threshold up are planned from a sample; the plane still has references on both sides.
+    CHECK(root.split.exact_boxes == (refs.size() < sampled_bin_threshold));
+    CHECK(i > 0);
+    CHECK(i < want.size());
     BuildRange left, right;
     sah.split(root, left, right);
     CHECK(left.end == i);
@@ -174,5 +194,7 @@ TEST_CASE("binned sah: partition gives the sequential Hoare order") {
     CHECK(std::memcmp(refs.data(), want.data(), refs.size() * sizeof(PrimRef)) == 0);
     CHECK(same_xyz(left.cbox, lc));
     CHECK(same_xyz(right.cbox, rc));
+    CHECK(same_xyz(left.box, lb));  // exact, whether from the buckets or (sampled) from the partition
+    CHECK(same_xyz(right.box, rb));
   }
 }

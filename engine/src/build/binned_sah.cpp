@@ -30,10 +30,12 @@ void BinnedSah::split(const BuildRange& r, BuildRange& left, BuildRange& right) 
   left = BuildRange{};
   right = BuildRange{};
   std::size_t mid;
-  if (r.split.kind == Split::sah) {
+  if (r.split.kind == Split::sah && r.split.exact_boxes) {
     mid = partition(r, left.cbox, right.cbox);
     left.box = r.split.left;
     right.box = r.split.right;
+  } else if (r.split.kind == Split::sah) {
+    mid = partition(r, left.cbox, right.cbox, &left.box, &right.box);
   } else {
     mid = median_split(r);
     bounds(r.begin, mid, left.box, left.cbox);
@@ -47,14 +49,25 @@ void BinnedSah::split(const BuildRange& r, BuildRange& left, BuildRange& right) 
   plan(right);
 }
 
-/// Bins r and evaluates the bins-1 planes of every splittable axis; returns the lowest children's cost
-/// C_i (A_l blocks_l + A_r blocks_r) and sets `best` (kind sah) when some plane has references on both sides.
+/// Bins r (a sample of it when it is huge, see bin_stride) and evaluates the bins-1 planes of every splittable
+/// axis; returns the lowest children's cost C_i (A_l blocks_l + A_r blocks_r) and sets `best` (kind sah) when some
+/// plane has references on both sides. A sample whose references all fall on one side of every plane (rare:
+/// the range is still splittable) is redone with every reference.
 double BinnedSah::find_sah_split(const BuildRange& r, Split& best) const {
   const Binner binner(r.cbox, p_.bins);
+  if (!binner.splittable()) return std::numeric_limits<double>::infinity();
+  const std::size_t stride = bin_stride(r.size());
+  const double cost = sweep_bins(r, binner, stride, best);
+  if (stride == 1 || best.kind == Split::sah) return cost;
+  return sweep_bins(r, binner, 1, best);
+}
+
+/// find_sah_split over the references r.begin + k * stride.
+double BinnedSah::sweep_bins(const BuildRange& r, const Binner& binner, std::size_t stride, Split& best) const {
   double best_cost = std::numeric_limits<double>::infinity();
-  if (!binner.splittable()) return best_cost;
   Bins bins;
-  const std::size_t n = r.size();
+  const std::size_t n = r.size() / stride;  // samples; stride 1: every reference
+  const PrimRef* first = refs_ + r.begin;
   const int nb = binner.bins;
   if (n >= parallel_bin_threshold) {
     // Chunks merged in chunk order (min/max and counts: exact), so the same bits for any thread count.
@@ -63,12 +76,12 @@ double BinnedSah::find_sah_split(const BuildRange& r, Split& best) const {
     std::vector<Bins> partial(chunks);
     parallel_for(chunks, 1, [&](std::size_t cb, std::size_t ce) {
       for (std::size_t c = cb; c < ce; ++c)
-        bin_refs(refs_, r.begin + c * chunk, std::min(r.end, r.begin + (c + 1) * chunk), binner, partial[c]);
+        bin_refs(first + c * chunk * stride, std::min(n, (c + 1) * chunk) - c * chunk, stride, binner, partial[c]);
     });
     bins = partial[0];
     for (std::size_t c = 1; c < chunks; ++c) bins.add(partial[c], nb);
   } else {
-    bin_refs(refs_, r.begin, r.end, binner, bins);
+    bin_refs(first, n, stride, binner, bins);
   }
   // Areas in float when the box is small enough (the common case), else in double: either way without overflow.
   const bool float_areas = std::max({r.box.extent(0), r.box.extent(1), r.box.extent(2)}) <=
@@ -80,6 +93,7 @@ double BinnedSah::find_sah_split(const BuildRange& r, Split& best) const {
           ? sweep<float>(bins, splittable, nb, p_.intersection_cost, block_shift_, best_cost, best, left, right)
           : sweep<double>(bins, splittable, nb, p_.intersection_cost, block_shift_, best_cost, best, left, right);
   if (found) {
+    best.exact_boxes = stride == 1;
     best.left = from_neg_box(left);
     best.right = from_neg_box(right);
   }

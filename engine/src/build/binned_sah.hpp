@@ -8,6 +8,8 @@
 
 namespace mq::detail {
 
+struct Binner;
+
 struct SahParams {
   int bins = 16;            ///< buckets per axis, 2..32
   int max_leaf_size = 8;    ///< 1..64; larger ranges are always split
@@ -22,6 +24,9 @@ struct Split {
   enum Kind { leaf, sah, median } kind = leaf;
   int axis = 0;
   int bin = 0;
+  /// sah: false when the plane was chosen from a sample of the range (see bin_stride); then `left` and `right`
+  /// are the sample's boxes and the partition computes the exact ones.
+  bool exact_boxes = true;
   BuildBox left, right;  ///< sah: the children's boxes, merged from the buckets
 };
 
@@ -55,7 +60,11 @@ class BinnedSah {
  private:
   double blocks(std::size_t n) const { return double((n + p_.block_width - 1) >> block_shift_); }
   double find_sah_split(const BuildRange& r, Split& best) const;
-  std::size_t partition(const BuildRange& r, BuildBox& lcbox, BuildBox& rcbox) const;
+  double sweep_bins(const BuildRange& r, const Binner& binner, std::size_t stride, Split& best) const;
+  /// Partitions r at its SAH plane; grows the children's centroid boxes, and their boxes too when `boxes` is
+  /// given (lbox, rbox: reset by the caller).
+  std::size_t partition(const BuildRange& r, BuildBox& lcbox, BuildBox& rcbox, BuildBox* lbox = nullptr,
+                        BuildBox* rbox = nullptr) const;
   std::size_t median_split(const BuildRange& r) const;
   void bounds(std::size_t begin, std::size_t end, BuildBox& box, BuildBox& cbox) const;
 

@@ -14,7 +14,7 @@ namespace {
 /// 8-lane min of (lo, -hi). `Sets` independent bucket sets take the references in turn (merged at the end), so
 /// consecutive references falling into the same bucket do not wait on each other's store.
 template <int Sets>
-void bin_range(const PrimRef* refs, std::size_t begin, std::size_t end, const Binner& binner, Bins* sets) {
+void bin_range(const PrimRef* refs, std::size_t count, std::size_t stride, const Binner& binner, Bins* sets) {
   using V = simd::vfloat<4>;
   using V8 = simd::vfloat<8>;
   for (int s = 0; s < Sets; ++s) sets[s].reset(binner.bins);
@@ -41,10 +41,15 @@ void bin_range(const PrimRef* refs, std::size_t begin, std::size_t end, const Bi
       ++bins.count[a][kb];
     }
   };
-  std::size_t i = begin;
-  for (; i + Sets <= end; i += Sets)
-    for (int s = 0; s < Sets; ++s) one(refs[i + s], sets[s]);
-  for (; i < end; ++i) one(refs[i], sets[0]);
+  std::size_t i = 0;
+  if (stride == 1) {
+    for (; i + Sets <= count; i += Sets)
+      for (int s = 0; s < Sets; ++s) one(refs[i + s], sets[s]);
+  } else {
+    for (; i + Sets <= count; i += Sets)
+      for (int s = 0; s < Sets; ++s) one(refs[(i + s) * stride], sets[s]);
+  }
+  for (; i < count; ++i) one(refs[i * stride], sets[0]);
   for (int s = 1; s < Sets; ++s) sets[0].add(sets[s], binner.bins);
 }
 
@@ -77,14 +82,14 @@ void neg_box_areas(const float (*boxes)[8], int n, T* out) {
 
 }  // namespace
 
-/// Bins [begin, end) into `bins`, with two bucket sets when the range is long enough to pay for the merge.
-void bin_refs(const PrimRef* refs, std::size_t begin, std::size_t end, const Binner& binner, Bins& bins) {
-  if (end - begin >= 128) {
+/// Two bucket sets when there are enough references to pay for the merge.
+void bin_refs(const PrimRef* refs, std::size_t count, std::size_t stride, const Binner& binner, Bins& bins) {
+  if (count >= 128) {
     Bins sets[2];
-    bin_range<2>(refs, begin, end, binner, sets);
+    bin_range<2>(refs, count, stride, binner, sets);
     bins = sets[0];
   } else {
-    bin_range<1>(refs, begin, end, binner, &bins);
+    bin_range<1>(refs, count, stride, binner, &bins);
   }
 }
 

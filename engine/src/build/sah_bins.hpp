@@ -18,6 +18,21 @@ inline constexpr int max_bins = 32;
 /// scene's top splits (where the whole range is one task) use both threads; a chunk still costs ~10 us of work.
 inline constexpr std::size_t parallel_bin_threshold = 1u << 12;
 
+/// Ranges of at least this many references plan their split from a sample of them (every bin_stride(n)-th
+/// reference): the best plane of a big range hardly depends on seeing all of them, while binning them all is the
+/// build's biggest pass over memory at the top of the tree. The children's boxes then come from the partition,
+/// which sees every reference, so node bounds stay exact. (Sampled SAH evaluation: Hunt, Mark, Stoll 2006, "Fast
+/// kd-tree construction with an adaptive error-bounded heuristic".)
+inline constexpr std::size_t sampled_bin_threshold = std::size_t{1} << 14;
+
+/// The sampling stride for a range of n references: 1 below sampled_bin_threshold, else n / 2^13 rounded down, so
+/// a sampled range bins 8K..16K references. Depends on n only (deterministic). Chosen on the bench scenes: the
+/// trees' SAH cost moved by -0.2% (armadillo_s2) to +0.07% (overlap), armadillo and sphere20k kept the same trees;
+/// sampling 4K..8K from 8K up cost the overlap scene +0.8%.
+inline std::size_t bin_stride(std::size_t n) {
+  return n < sampled_bin_threshold ? 1 : n >> 13;
+}
+
 /// The chunk length for a parallel pass over n references: at least 2048, and at most ~32 chunks per range so the
 /// per-chunk partial results stay small on huge ranges. A multiple of 64 (the partition's bit words). It depends
 /// on n only, and the merged results (bucket boxes and counts, centroid boxes: min/max and integer sums) do not
@@ -79,8 +94,9 @@ struct alignas(64) Bins {
   }
 };
 
-/// Bins refs[begin, end) into `bins` (reset first): every reference grows its bucket on each axis.
-void bin_refs(const PrimRef* refs, std::size_t begin, std::size_t end, const Binner& binner, Bins& bins);
+/// Bins refs[0], refs[stride], ... refs[(count - 1) * stride] into `bins` (reset first): every reference grows
+/// its bucket on each axis.
+void bin_refs(const PrimRef* refs, std::size_t count, std::size_t stride, const Binner& binner, Bins& bins);
 
 /// The binned sweep of every splittable axis. For each plane k (between buckets k and k+1) the cost is
 /// C_i (A_l blocks_l + A_r blocks_r); a plane counts only when bucket k and the right side are not empty (a plane

@@ -19,7 +19,10 @@ namespace mq::detail {
 /// exactly in any order); (2) swap the k-th right-goer before the split point with the k-th left-goer from the
 /// end, found by bit scans. These are exactly the pairs Hoare's scan swaps, so the order is the same as a
 /// sequential Hoare partition (Hoare 1962; block-wise classification as in Edelkamp, Weiss 2016, "BlockQuicksort").
-std::size_t BinnedSah::partition(const BuildRange& r, BuildBox& lcbox, BuildBox& rcbox) const {
+/// With `lbox` / `rbox` it grows the children's boxes too, the same way (for sampled splits, whose buckets saw only
+/// some of the references).
+std::size_t BinnedSah::partition(const BuildRange& r, BuildBox& lcbox, BuildBox& rcbox, BuildBox* lbox,
+                                 BuildBox* rbox) const {
   using V = simd::vfloat<4>;
   const Binner binner(r.cbox, p_.bins);
   const int axis = r.split.axis;
@@ -39,14 +42,17 @@ std::size_t BinnedSah::partition(const BuildRange& r, BuildBox& lcbox, BuildBox&
   }
 
   struct Side {
-    V llo = V(inf), lhi = V(-inf), rlo = V(inf), rhi = V(-inf);
+    V llo = V(inf), lhi = V(-inf), rlo = V(inf), rhi = V(-inf);      // centroid boxes
+    V blo_l = V(inf), bhi_l = V(-inf), blo_r = V(inf), bhi_r = V(-inf);  // boxes (only when asked for)
     std::size_t right = 0;
   };
+  const bool boxes = lbox != nullptr;
   // Pass 1 over words [wb, we).
-  auto classify = [&](std::size_t wb, std::size_t we, Side& out) {
+  auto classify = [&]<bool Boxes>(std::size_t wb, std::size_t we, Side& out) {
     const V half(0.5f), zero(0.0f), pinf(inf), ninf(-inf);
     const auto xyz = simd::mask_from_bits<4>(0x7);
     V llo = out.llo, lhi = out.lhi, rlo = out.rlo, rhi = out.rhi;
+    V blo_l = out.blo_l, bhi_l = out.bhi_l, blo_r = out.blo_r, bhi_r = out.bhi_r;
     std::size_t right = 0;
     for (std::size_t w = wb; w < we; ++w) {
       std::uint64_t m = 0;
@@ -63,12 +69,25 @@ std::size_t BinnedSah::partition(const BuildRange& r, BuildBox& lcbox, BuildBox&
         lhi = simd::max<4>(lhi, simd::select<4>(left, c, ninf));
         rlo = simd::min<4>(rlo, simd::select<4>(left, pinf, c));
         rhi = simd::max<4>(rhi, simd::select<4>(left, ninf, c));
+        if constexpr (Boxes) {
+          blo_l = simd::min<4>(blo_l, simd::select<4>(left, lo, pinf));
+          bhi_l = simd::max<4>(bhi_l, simd::select<4>(left, hi, ninf));
+          blo_r = simd::min<4>(blo_r, simd::select<4>(left, pinf, lo));
+          bhi_r = simd::max<4>(bhi_r, simd::select<4>(left, ninf, hi));
+        }
       }
       bits[w] = m;
       right += std::size_t(__builtin_popcountll(m));
     }
     out.llo = llo, out.lhi = lhi, out.rlo = rlo, out.rhi = rhi;
+    out.blo_l = blo_l, out.bhi_l = bhi_l, out.blo_r = blo_r, out.bhi_r = bhi_r;
     out.right = right;
+  };
+  auto classify_words = [&](std::size_t wb, std::size_t we, Side& out) {
+    if (boxes)
+      classify.template operator()<true>(wb, we, out);
+    else
+      classify.template operator()<false>(wb, we, out);
   };
   Side all;
   if (n >= parallel_bin_threshold) {
@@ -77,18 +96,24 @@ std::size_t BinnedSah::partition(const BuildRange& r, BuildBox& lcbox, BuildBox&
     std::vector<Side> part(chunks);
     parallel_for(chunks, 1, [&](std::size_t cb, std::size_t ce) {
       for (std::size_t c = cb; c < ce; ++c)
-        classify(c * chunk_words, std::min(words, (c + 1) * chunk_words), part[c]);
+        classify_words(c * chunk_words, std::min(words, (c + 1) * chunk_words), part[c]);
     });
     for (const Side& p : part) {
       all.llo = simd::min<4>(all.llo, p.llo), all.lhi = simd::max<4>(all.lhi, p.lhi);
       all.rlo = simd::min<4>(all.rlo, p.rlo), all.rhi = simd::max<4>(all.rhi, p.rhi);
+      all.blo_l = simd::min<4>(all.blo_l, p.blo_l), all.bhi_l = simd::max<4>(all.bhi_l, p.bhi_l);
+      all.blo_r = simd::min<4>(all.blo_r, p.blo_r), all.bhi_r = simd::max<4>(all.bhi_r, p.bhi_r);
       all.right += p.right;
     }
   } else {
-    classify(0, words, all);
+    classify_words(0, words, all);
   }
   simd::store<4>(lcbox.lo, all.llo), simd::store<4>(lcbox.hi, all.lhi);
   simd::store<4>(rcbox.lo, all.rlo), simd::store<4>(rcbox.hi, all.rhi);
+  if (boxes) {
+    simd::store<4>(lbox->lo, all.blo_l), simd::store<4>(lbox->hi, all.bhi_l);
+    simd::store<4>(rbox->lo, all.blo_r), simd::store<4>(rbox->hi, all.bhi_r);
+  }
 
   // Pass 2: right-goers in [0, mid) pair with left-goers in [mid, n), scanned inwards from both ends.
   const std::size_t mid = n - all.right;
