@@ -188,3 +188,47 @@ TEST_CASE_TEMPLATE("closest traversal: bvh equals naive on huge and tiny meshes"
   }
   check_mesh(mq::Mesh::from_soup(corners), pts);
 }
+
+TEST_CASE("closest reference: a point in a corner's vertex region gets that corner, exactly") {
+  // The reference decides vertex regions first (the ties around a closest vertex, most of a query's reference
+  // calls): the answer must be the corner itself with its exact barycentrics, for proper and degenerate triangles,
+  // and no point of the triangle may be closer.
+  mq::test::Rng rng(11);
+  int in_region = 0;
+  for (int trial = 0; trial < 20000; ++trial) {
+    auto corner = [&] { return mq::Vec3{rng.uniform(-1, 1), rng.uniform(-1, 1), rng.uniform(-1, 1)}; };
+    mq::Vec3 v[3] = {corner(), corner(), corner()};
+    const int kind = int(rng.below(4));
+    if (kind == 1) v[1] = v[0];                         // a = b
+    if (kind == 2) v[2] = v[0] + (v[1] - v[0]) * 2.0f;  // collinear
+    if (kind == 3) v[1] = v[2] = v[0];                  // a point
+    const int k = int(rng.below(3));
+    const mq::Vec3 p = v[k] + rng.direction() * rng.uniform(1e-3f, 2.0f);
+    const DVec3 P(p), V(v[k]);
+    // Strictly inside the region of corner k (a corner coincident with it does not count against it).
+    bool region = true;
+    for (int j = 0; j < 3; ++j)
+      if (j != k && !(v[j] == v[k]) && !(dot(P - V, DVec3(v[j]) - V) < 0.0)) region = false;
+    if (!region) continue;
+    ++in_region;
+    const TrianglePointD r = closest_point_on_triangle_d(P, DVec3(v[0]), DVec3(v[1]), DVec3(v[2]));
+    CAPTURE(trial);
+    // A coincident earlier corner is the same point; its barycentrics are its own.
+    CHECK(r.point.x == V.x);
+    CHECK(r.point.y == V.y);
+    CHECK(r.point.z == V.z);
+    const DVec3 rebuilt = DVec3(v[0]) * (1.0 - r.u - r.v) + DVec3(v[1]) * r.u + DVec3(v[2]) * r.v;
+    CHECK(rebuilt.x == V.x);
+    CHECK(rebuilt.y == V.y);
+    CHECK(rebuilt.z == V.z);
+    CHECK((r.u == 0.0 || r.u == 1.0));
+    CHECK((r.v == 0.0 || r.v == 1.0));
+    CHECK(r.dist2 == dot(P - V, P - V));
+    for (int s = 0; s <= 8; ++s)
+      for (int t = 0; s + t <= 8; ++t) {
+        const DVec3 q = DVec3(v[0]) * ((8 - s - t) / 8.0) + DVec3(v[1]) * (s / 8.0) + DVec3(v[2]) * (t / 8.0);
+        CHECK(dot(P - q, P - q) >= r.dist2 * (1.0 - 1e-12));
+      }
+  }
+  CHECK(in_region > 3000);
+}

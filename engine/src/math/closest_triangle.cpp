@@ -1,7 +1,11 @@
 // Closest point on a triangle, robust for degenerate triangles.
 //
 // The textbook region method (Ericson, Real-Time Collision Detection, 5.1.5) divides by the triangle's squared
-// area terms and returns NaN for a = b, and wrong points for collinear corners. We instead take the best of
+// area terms and returns NaN for a = b, and wrong points for collinear corners. We instead take
+//   (0) a corner v when p lies in its vertex region, (p - v).(w - v) <= 0 for both other corners w: then every
+//       point q = v + s (w1 - v) + t (w2 - v) (s, t >= 0) of the triangle has |p - q|^2 >= |p - v|^2, so v is a
+//       closest point of any triangle, degenerate or not (no division; corners tried in the order a, b, c);
+//   else the best of
 //   (1) the orthogonal projection onto the plane, used only when it falls inside the triangle and the plane is
 //       well defined (|n| > 1e-8 |ab| |ac|: below that the triangle is thinner than float resolution and the
 //       edges are exact enough), and
@@ -21,6 +25,18 @@ namespace detail {
 TrianglePointD closest_point_on_triangle_d(DVec3 p, DVec3 a, DVec3 b, DVec3 c) {
   const DVec3 ab = b - a, ac = c - a, ap = p - a;
   TrianglePointD best;
+
+  // (0) Vertex regions. Cheap, and the common case of a closest-point query: the ~6 triangles around a closest
+  // vertex all have to be decided exactly (ties), and each is decided here.
+  auto corner = [&](DVec3 v, double u, double w) {
+    const DVec3 d = p - v;
+    return TrianglePointD{v, u, w, dot(d, d)};
+  };
+  if (dot(ap, ab) <= 0.0 && dot(ap, ac) <= 0.0) return corner(a, 0.0, 0.0);
+  const DVec3 bc = c - b, bp = p - b;
+  if (dot(bp, ab) >= 0.0 && dot(bp, bc) <= 0.0) return corner(b, 1.0, 0.0);
+  const DVec3 cp = p - c;
+  if (dot(cp, ac) >= 0.0 && dot(cp, bc) >= 0.0) return corner(c, 0.0, 1.0);
 
   // (1) Interior projection.
   const DVec3 n = cross(ab, ac);
