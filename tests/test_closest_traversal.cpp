@@ -232,3 +232,60 @@ TEST_CASE("closest reference: a point in a corner's vertex region gets that corn
   }
   CHECK(in_region > 3000);
 }
+
+TEST_CASE_TEMPLATE("closest traversal: thin triangles seen from near their plane are not culled", T, Width<4>,
+                   Width<8>) {
+  // n = ab x ac of a sliver carries a large relative error in float, which flipped the SIMD inside test and the
+  // plane distance: the kernel said 2.37e-4 for a sliver 2.38e-5 away (1800 ulp of the coordinates, above the
+  // slack), so a second triangle 5e-5 away won and the BVH disagreed with the naive scene. Bounded now for thin
+  // triangles by the inradius bound (point_triangle_distance.hpp).
+  const mq::Vec3 p{0x1.d5a06ap-3f, -0x1.59b514p-2f, 0x1.25307ap-1f};
+  const mq::Triangle sliver{{-0x1.e610c4p-1f, 0x1.f8ff74p-1f, -0x1.c4473cp-2f},
+                            {0x1.26ee18p-2f, -0x1.9cfacp-2f, 0x1.3ee47p-1f},
+                            {0x1.d59b3cp-3f, -0x1.5a0fcp-2f, 0x1.257b46p-1f}};
+  const mq::Vec3 q = p + mq::Vec3{0, 0, 5e-5f};
+  const mq::Triangle other{q + mq::Vec3{-1e-5f, -1e-5f, 0}, q + mq::Vec3{1e-5f, -1e-5f, 0}, q + mq::Vec3{0, 1e-5f, 0}};
+  for (const bool sliver_first : {true, false}) {
+    CAPTURE(sliver_first);
+    const std::vector<mq::Vec3> corners =
+        sliver_first ? std::vector<mq::Vec3>{sliver.v0, sliver.v1, sliver.v2, other.v0, other.v1, other.v2}
+                     : std::vector<mq::Vec3>{other.v0, other.v1, other.v2, sliver.v0, sliver.v1, sliver.v2};
+    const mq::Mesh m = mq::Mesh::from_soup(corners);
+    const mq::Scene bvh = mq::Scene::build(m, {.structure = mq::Structure::bvh, .width = T::value});
+    const mq::Scene naive = mq::Scene::build(m, {.structure = mq::Structure::naive});
+    const mq::ClosestPoint a = bvh.closest_point(p), b = naive.closest_point(p);
+    CHECK(b.prim == (sliver_first ? 0u : 1u));  // the sliver is the nearer one
+    CHECK(a.prim == b.prim);
+    CHECK(a.distance == b.distance);
+  }
+  // And the kernel itself, against the reference, over slivers of relative height 1e-6..1e-3 in every corner order.
+  constexpr int W = T::value;
+  mq::test::Rng rng(19);
+  double worst = 0;
+  for (int trial = 0; trial < 20000; ++trial) {
+    TriangleBlock<W> blk{};
+    mq::Triangle tri[W];
+    for (int i = 0; i < W; ++i) {
+      auto corner = [&] { return mq::Vec3{rng.uniform(-1, 1), rng.uniform(-1, 1), rng.uniform(-1, 1)}; };
+      const mq::Vec3 a = corner(), b = corner();
+      const float h = std::pow(10.0f, rng.uniform(-6, -3));
+      const mq::Vec3 c = a + (b - a) * rng.uniform(0, 1) + rng.direction() * h;
+      const int r = int(rng.below(3));
+      tri[i] = r == 0 ? mq::Triangle{a, b, c} : r == 1 ? mq::Triangle{b, c, a} : mq::Triangle{c, a, b};
+      set_lane(blk, i, tri[i], std::uint32_t(i));
+    }
+    const mq::Triangle& t0 = tri[rng.below(W)];
+    const mq::Vec3 p0 = t0.v0 + (t0.v1 - t0.v0) * rng.uniform(0, 1) * 0.5f + (t0.v2 - t0.v0) * rng.uniform(0, 1) * 0.5f +
+                        rng.direction() * std::pow(10.0f, rng.uniform(-5, -2));
+    alignas(64) float d2[W];
+    simd::store<W>(d2, point_triangle_distance2<W>(blk, p0));
+    for (int i = 0; i < W; ++i) {
+      const TrianglePointD r = closest_point_on_triangle_d(DVec3(p0), DVec3(tri[i].v0), DVec3(tri[i].v1), DVec3(tri[i].v2));
+      const float m = std::fmax(max_abs(p0), std::fmax(max_abs(tri[i].v0), std::fmax(max_abs(tri[i].v1), max_abs(tri[i].v2))));
+      const double over = (std::sqrt(double(d2[i])) - std::sqrt(r.dist2)) / (FLT_EPSILON * m);
+      worst = std::fmax(worst, over);
+      CHECK(over <= 1024.0);  // closest_slack
+    }
+  }
+  MESSAGE("thin triangles: largest SIMD overestimate " << worst << " ulp of the coordinates (slack 1024)");
+}

@@ -25,10 +25,12 @@ namespace mq::detail {
 /// Extra distance added to every bound before culling a box or filtering a SIMD lane, so that float rounding in
 /// the box and SIMD triangle distances can never cull a triangle whose scalar distance would win; results then
 /// depend only on the scalar reference, as in the naive scene. Box distances are within a few ulp of the
-/// coordinate magnitude m; the float triangle kernel overestimates most on slivers seen from off their plane (its
-/// inside test flips, leaving an edge distance up to half the sliver's height): at most 172 ulp * m over 1.2M
-/// stress cases (slivers of relative height 1e-7..1, scales 1e-2..1e4, offsets 1e4). The slack is 1024 ulp * m
-/// (1.2e-4 m), which costs nothing measurable: typical query distances are far larger. The absolute term 2^-60
+/// coordinate magnitude m; the float triangle kernel overestimated most on slivers seen from near their plane (the
+/// float normal of a sliver is inaccurate, so its inside test and plane distance were off): up to 1800 ulp * m,
+/// beyond this slack, until thin triangles got a plane-free bound (simd/point_triangle_distance.hpp); since then
+/// at most 4.7 ulp * m over 4.8M stress lanes (slivers of relative height 1e-7..1 in every corner order, scales
+/// 1e-2..1e4, offsets 1e4). The slack is 1024 ulp * m (1.2e-4 m), which costs nothing measurable: typical query
+/// distances are far larger. The absolute term 2^-60
 /// (~8.7e-19) keeps every squared bound a normal float: squared distances below ~1e-38 are subnormal and lose
 /// their relative precision, so distances under ~1e-19 are never culled and the reference decides them.
 template <int W>

@@ -14,6 +14,8 @@
 // (+inf only when the squared distance itself exceeds float, distances beyond ~1.8e19).
 // This is a filter: callers decide with the scalar reference (geometry.hpp), so its rounding only needs to stay
 // within the traversal's slack.
+#include <cfloat>
+
 #include "bvh/triangle_block.hpp"
 #include "meshquery/types.hpp"
 #include "simd/vfloat.hpp"
@@ -67,48 +69,61 @@ inline simd::vfloat<W> point_triangle_box_distance2(const TriangleBlock<W>& b, V
 
 namespace lanes {
 /// The body of point_triangle_distance2 on one scale: the differences are multiplied by s first when Scaled.
-/// Each edge (its side test, its segment distance) is finished before the next one's differences are formed, so few
-/// vectors are live at once (the version that formed all 18 differences first spilled a third of its instructions).
+/// Few vectors live at once, so little spills to the stack (16 AVX registers): the inside test is accumulated as one
+/// mask and the edge distances as one minimum, edges ab and ac share the corner a (their side tests and segments
+/// use ap), and edge bc's differences are formed from the block only once the others are done.
 template <int W, bool Scaled>
 inline simd::vfloat<W> triangle_distance2_at_scale(const TriangleBlock<W>& b, const simd::vfloat<W>& px,
                                                    const simd::vfloat<W>& py, const simd::vfloat<W>& pz,
                                                    simd::vfloat<W> abx, simd::vfloat<W> aby, simd::vfloat<W> abz,
-                                                   simd::vfloat<W> cax, simd::vfloat<W> cay, simd::vfloat<W> caz,
+                                                   simd::vfloat<W> acx, simd::vfloat<W> acy, simd::vfloat<W> acz,
                                                    simd::vfloat<W> apx, simd::vfloat<W> apy, simd::vfloat<W> apz,
                                                    const simd::vfloat<W>& s) {
   using V = simd::vfloat<W>;
   using simd::load;
   const V zero(0.0f), one(1.0f);
   if constexpr (Scaled) {
-    abx = abx * s, aby = aby * s, abz = abz * s, cax = cax * s, cay = cay * s, caz = caz * s;
+    abx = abx * s, aby = aby * s, abz = abz * s, acx = acx * s, acy = acy * s, acz = acz * s;
     apx = apx * s, apy = apy * s, apz = apz * s;
   }
+  // The plane, where p projects inside: n = ab x ac; inside <=> p is on the inner side of all three edges about n.
+  const V nx = aby * acz - abz * acy, ny = abz * acx - abx * acz, nz = abx * acy - aby * acx;
+  const V nn = nx * nx + ny * ny + nz * nz;
+  const V pn = apx * nx + apy * ny + apz * nz;
+  // Edge ab: (ab x ap).n >= 0 inside.
+  const V s1 = nx * (aby * apz - abz * apy) + ny * (abz * apx - abx * apz) + nz * (abx * apy - aby * apx);
+  auto inside = (nn > zero) & (s1 >= zero);
+  V e = segment_distance2<W>(apx, apy, apz, abx, aby, abz);
+  // Edge ac: (ac x ap).n <= 0 inside (the edge runs c -> a about n).
+  const V s3 = nx * (acy * apz - acz * apy) + ny * (acz * apx - acx * apz) + nz * (acx * apy - acy * apx);
+  inside = inside & (s3 <= zero);
+  e = simd::min<W>(e, segment_distance2<W>(apx, apy, apz, acx, acy, acz));
+  // Edge bc.
   auto scaled = [&](const V& v) {
     if constexpr (Scaled) return v * s;
     return v;
   };
-  // The plane, where p projects inside: n = ab x ac; inside <=> p is left of all three edges about n.
-  const V nx = abz * cay - aby * caz, ny = abx * caz - abz * cax, nz = aby * cax - abx * cay;
-  const V nn = nx * nx + ny * ny + nz * nz;
-  const V pn = apx * nx + apy * ny + apz * nz;
-  // Edge ab.
-  const V s1 = nx * (aby * apz - abz * apy) + ny * (abz * apx - abx * apz) + nz * (abx * apy - aby * apx);
-  V e = segment_distance2<W>(apx, apy, apz, abx, aby, abz);
-  // Edge bc.
-  {
-    const V bx = load<W>(b.v1_x), by = load<W>(b.v1_y), bz = load<W>(b.v1_z);
-    const V bcx = scaled(load<W>(b.v2_x) - bx), bcy = scaled(load<W>(b.v2_y) - by), bcz = scaled(load<W>(b.v2_z) - bz);
-    const V bpx = scaled(px - bx), bpy = scaled(py - by), bpz = scaled(pz - bz);
-    const V s2 = nx * (bcy * bpz - bcz * bpy) + ny * (bcz * bpx - bcx * bpz) + nz * (bcx * bpy - bcy * bpx);
-    e = simd::min<W>(e, segment_distance2<W>(bpx, bpy, bpz, bcx, bcy, bcz));
-    // Edge ca.
-    const V cpx = scaled(px - load<W>(b.v2_x)), cpy = scaled(py - load<W>(b.v2_y)), cpz = scaled(pz - load<W>(b.v2_z));
-    const V s3 = nx * (cay * cpz - caz * cpy) + ny * (caz * cpx - cax * cpz) + nz * (cax * cpy - cay * cpx);
-    e = simd::min<W>(e, segment_distance2<W>(cpx, cpy, cpz, cax, cay, caz));
-    const auto inside = (nn > zero) & (s1 >= zero) & (s2 >= zero) & (s3 >= zero);
-    const V plane = (pn * pn) / simd::select<W>(inside, nn, one);
-    return simd::select<W>(inside, simd::min<W>(plane, e), e);
-  }
+  const V bx = load<W>(b.v1_x), by = load<W>(b.v1_y), bz = load<W>(b.v1_z);
+  const V bcx = scaled(load<W>(b.v2_x) - bx), bcy = scaled(load<W>(b.v2_y) - by), bcz = scaled(load<W>(b.v2_z) - bz);
+  const V bpx = scaled(px - bx), bpy = scaled(py - by), bpz = scaled(pz - bz);
+  const V s2 = nx * (bcy * bpz - bcz * bpy) + ny * (bcz * bpx - bcx * bpz) + nz * (bcx * bpy - bcy * bpx);
+  inside = inside & (s2 >= zero);
+  e = simd::min<W>(e, segment_distance2<W>(bpx, bpy, bpz, bcx, bcy, bcz));
+  const V plane = (pn * pn) / simd::select<W>(inside, nn, one);
+  const V d2 = simd::select<W>(inside, simd::min<W>(plane, e), e);
+  // Thin triangles (sine of the angle at a below 1/16): n = ab x ac carries a relative error up to ~4 eps / sine, so
+  // both the inside test and the plane distance may be off, and the result above could exceed the true distance by
+  // up to ~sqrt(eps |ab| |ap|) (measured: 1800 ulp of the coordinates on slivers of relative height 1e-3..1e-6, above
+  // the traversal's slack). For them also take a bound that needs no plane: every point of a triangle lies within
+  // its inradius r = |n| / perimeter <= |n| / (2 max(|ab|, |ac|)) of an edge, so the distance is >= sqrt(e) - r
+  // (|n| taken with its error bound). Exact for degenerate triangles up to that error; rare, so branched over.
+  const V ee_ab = abx * abx + aby * aby + abz * abz, ee_ac = acx * acx + acy * acy + acz * acz;
+  const auto thin = nn < V(1.0f / 256.0f) * ee_ab * ee_ac;
+  if (simd::movemask<W>(thin) == 0) return d2;
+  const V n_hi = xsimd::sqrt(nn) + V(8.0f * FLT_EPSILON) * xsimd::sqrt(ee_ab * ee_ac);
+  const V r_hi = n_hi / (V(2.0f) * xsimd::sqrt(simd::max<W>(ee_ab, ee_ac)));
+  const V below = simd::max<W>(xsimd::sqrt(e) - r_hi, zero);
+  return simd::select<W>(thin, simd::min<W>(d2, below * below), d2);
 }
 }  // namespace lanes
 
@@ -124,20 +139,20 @@ template <int W>
   const V px(p.x), py(p.y), pz(p.z), one(1.0f);
   const V ax = load<W>(b.v0_x), ay = load<W>(b.v0_y), az = load<W>(b.v0_z);
   const V abx = load<W>(b.v1_x) - ax, aby = load<W>(b.v1_y) - ay, abz = load<W>(b.v1_z) - az;
-  const V cax = ax - load<W>(b.v2_x), cay = ay - load<W>(b.v2_y), caz = az - load<W>(b.v2_z);
+  const V acx = load<W>(b.v2_x) - ax, acy = load<W>(b.v2_y) - ay, acz = load<W>(b.v2_z) - az;
   const V apx = px - ax, apy = py - ay, apz = pz - az;
   // Lanes whose differences are not all within [2^-16, 2^16] of unit size (the degree-6 plane terms would leave
   // float's range) are scaled by s = 2^-e, their largest difference then in [1, 4). Exact (a power of two), so
   // lanes in range give bitwise the same result scaled or not, and the rare scaled path only costs when taken.
-  const V big = max<W>(max<W>(max<W>(max<W>(abs<W>(abx), abs<W>(aby)), max<W>(abs<W>(abz), abs<W>(cax))),
-                              max<W>(max<W>(abs<W>(cay), abs<W>(caz)), max<W>(abs<W>(apx), abs<W>(apy)))),
+  const V big = max<W>(max<W>(max<W>(max<W>(abs<W>(abx), abs<W>(aby)), max<W>(abs<W>(abz), abs<W>(acx))),
+                              max<W>(max<W>(abs<W>(acy), abs<W>(acz)), max<W>(abs<W>(apx), abs<W>(apy)))),
                        abs<W>(apz));
   if (simd::movemask<W>((big > V(65536.0f)) | (big < V(1.0f / 65536.0f))) == 0)
-    return lanes::triangle_distance2_at_scale<W, false>(b, px, py, pz, abx, aby, abz, cax, cay, caz, apx, apy, apz,
+    return lanes::triangle_distance2_at_scale<W, false>(b, px, py, pz, abx, aby, abz, acx, acy, acz, apx, apy, apz,
                                                         one);
   const V s = lanes::inverse_power_of_two<W>(big);
   const V inv = one / s;
-  const V d2 = lanes::triangle_distance2_at_scale<W, true>(b, px, py, pz, abx, aby, abz, cax, cay, caz, apx, apy, apz, s);
+  const V d2 = lanes::triangle_distance2_at_scale<W, true>(b, px, py, pz, abx, aby, abz, acx, acy, acz, apx, apy, apz, s);
   // Back to the input scale: d2 / s^2, in two exact steps (1/s^2 alone may not be representable).
   return d2 * inv * inv;
 }
