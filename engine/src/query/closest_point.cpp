@@ -30,8 +30,10 @@ namespace {
 /// Lower bounds (up to the slack) of the squared distances of a block's lanes, and the bit set of its real
 /// (non-padding) lanes whose bound is not above bound2 (NaN lanes included: the reference decides them). Two
 /// filters: the triangles' bounding boxes, and when some lane passes, the SIMD triangle distance (d2 = the larger).
+/// Always inlined: out of line, each of a query's ~19 calls paid a call and spilled the point (armadillo, callgrind:
+/// -2% instructions per query inlined).
 template <int W>
-std::uint32_t candidate_lanes(const TriangleBlock<W>& blk, Vec3 p, float bound2, float (&d2)[W]) {
+[[gnu::always_inline]] inline std::uint32_t candidate_lanes(const TriangleBlock<W>& blk, Vec3 p, float bound2, float (&d2)[W]) {
   using V = simd::vfloat<W>;
   const simd::vint<W> prims = simd::load_int<W>(blk.prim);
   const std::uint32_t real = ~simd::movemask<W>(simd::as_fmask<W>(prims == simd::vint<W>(-1))) & ((1u << W) - 1u);
