@@ -237,8 +237,30 @@ WideBvh<W> build_wide_bvh(PrimRefs input, const Mesh& mesh, const SahParams& par
     block_count += blocks;
   }
   out.blocks.resize(block_count);
+  // The fill gathers each leaf triangle's three indices and nine coordinates in leaf order, which is scattered
+  // over the mesh: software-pipelined prefetches (the indices two leaves ahead, the vertices one leaf ahead, once
+  // its indices are in cache) overlap those misses instead of waiting on each index -> vertex chain in turn.
+  const std::uint32_t* mesh_indices = mesh.indices().data();
+  const Vec3* mesh_positions = mesh.positions().data();
+  auto prefetch_indices = [&](const LeafRecord& leaf) {
+    for (std::uint32_t k = 0; k < leaf.count; ++k)
+      __builtin_prefetch(mesh_indices + 3 * std::size_t(refs[leaf.first_ref + k].id()));
+  };
+  auto prefetch_vertices = [&](const LeafRecord& leaf) {
+    for (std::uint32_t k = 0; k < leaf.count; ++k) {
+      const std::uint32_t* tri = mesh_indices + 3 * std::size_t(refs[leaf.first_ref + k].id());
+      __builtin_prefetch(mesh_positions + tri[0]);
+      __builtin_prefetch(mesh_positions + tri[1]);
+      __builtin_prefetch(mesh_positions + tri[2]);
+    }
+  };
   parallel_for(tree.leaves.size(), 1024, [&](std::size_t begin, std::size_t end) {
+    if (begin < end) prefetch_indices(tree.leaves[begin]);
+    if (begin + 1 < end) prefetch_indices(tree.leaves[begin + 1]);
+    if (begin < end) prefetch_vertices(tree.leaves[begin]);
     for (std::size_t i = begin; i < end; ++i) {
+      if (i + 2 < end) prefetch_indices(tree.leaves[i + 2]);
+      if (i + 1 < end) prefetch_vertices(tree.leaves[i + 1]);
       const LeafRecord& leaf = tree.leaves[i];
       for (std::uint32_t k = 0; k * W < leaf.count; ++k)
         fill_block(out.blocks[leaf.node + k], mesh, refs.data() + leaf.first_ref + k * W,
