@@ -7,10 +7,12 @@
 #include <cmath>
 #include <cstring>
 #include <limits>
+#include <type_traits>
 #include <vector>
 
 #include "bvh/bvh_scene.hpp"
 #include "math/watertight.hpp"
+#include "query/ray_interleaved.hpp"
 #include "query/ray_node_test.hpp"
 #include "support/scenes.hpp"
 
@@ -108,6 +110,27 @@ std::vector<Hit> check_all_kernels(const Scene& scene, const std::vector<Ray>& r
       }
     }
   }
+  // The interleaved single-ray batch kernel, which the batch calls pick for large trees only: directly, with 1..4
+  // rays in flight. Each ray is answered either by it or by the per-ray kernel it hands the ray to (`slow`).
+  auto interleaved = [&]<int K>(std::integral_constant<int, K>) {
+    std::vector<Hit> hits(rays.size(), Hit{0.0f, 7, 0.0f, 0.0f}), occ(rays.size(), Hit{0.0f, 7, 0.0f, 0.0f});
+    std::vector<int> answers(rays.size(), 0), occ_answers(rays.size(), 0);
+    detail::trace_interleaved<W, false, K>(
+        bvh.arrays(), rays.data(), 0, rays.size(), [&](std::size_t i, const Hit& h) { hits[i] = h, ++answers[i]; },
+        [&](std::size_t i) { hits[i] = bvh.intersect(rays[i]), ++answers[i]; });
+    detail::trace_interleaved<W, true, K>(
+        bvh.arrays(), rays.data(), 0, rays.size(), [&](std::size_t i, const Hit& h) { occ[i] = h, ++occ_answers[i]; },
+        [&](std::size_t i) { occ[i].prim = bvh.occluded(rays[i]) ? 0 : invalid_prim, ++occ_answers[i]; });
+    for (std::size_t i = 0; i < rays.size(); ++i) {
+      CHECK(answers[i] == 1);  // every ray answered exactly once
+      CHECK(occ_answers[i] == 1);
+      if (!same_hit(hits[i], ref[i]) && failures++ < 5) report("interleaved", i, hits[i]);
+      if (occ[i].is_hit() != ref[i].is_hit() && failures++ < 5) report("occluded interleaved", i, occ[i]);
+    }
+  };
+  interleaved(std::integral_constant<int, 1>{});
+  interleaved(std::integral_constant<int, 2>{});
+  interleaved(std::integral_constant<int, 4>{});
   CHECK(failures == 0);
   return ref;
 }

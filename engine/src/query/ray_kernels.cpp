@@ -5,6 +5,7 @@
 
 #include "build/executor.hpp"
 #include "bvh/bvh_scene.hpp"
+#include "query/ray_interleaved.hpp"
 #include "query/ray_packet.hpp"
 #include "query/ray_single.hpp"
 
@@ -71,6 +72,24 @@ void occluded_packet(const BvhScene<W>& scene, std::span<const Ray> rays, std::u
   }
 }
 
+/// Rays in flight in the single-ray batch kernel when it interleaves (ray_interleaved.hpp). CPU time, BVH8, one
+/// thread, random closest-hit rays, against Embree's rtcIntersect1 in the same process: armadillo_s2 (832K) 1 / 4 /
+/// 8 / 12 in flight 0.86 / 1.07 / 1.24 / 1.25-1.28 (noisy), armadillo_s4 (13.3M) 0.87 / 1.34 / 1.53-1.60.
+constexpr int in_flight = 8;
+/// Trees from this size up (nodes and triangle blocks) are traversed with several rays in flight. Below, the tree
+/// stays in the caches and interleaving measured neutral to 5% slower (armadillo, 2.6 MB; sphere20k).
+constexpr std::size_t interleave_min_bytes = std::size_t{8} << 20;
+
+/// Whether a single-ray batch runs interleaved: only when the tree is much larger than the caches and the rays
+/// are incoherent, so that each ray waits on memory and other rays' work can fill the wait. On a cache-resident
+/// tree, or for coherent rays (which find their nodes in cache, left there by their neighbours), interleaving only
+/// adds instructions: the plain per-ray loop is kept.
+template <int W>
+bool interleave(const BvhArrays<W>& bvh, std::span<const Ray> rays) {
+  const std::size_t bytes = bvh.nodes.size() * sizeof(WideNode<W>) + bvh.blocks.size() * sizeof(TriangleBlock<W>);
+  return bytes >= interleave_min_bytes && !batch_looks_coherent(rays);
+}
+
 }  // namespace
 
 bool batch_looks_coherent(std::span<const Ray> rays) {
@@ -113,8 +132,15 @@ template <int W>
 void BvhScene<W>::intersect(std::span<const Ray> rays, std::span<Hit> hits, const QueryOptions& options) const {
   const std::size_t P = packet_size(options.kernel, rays);
   const std::size_t groups = (rays.size() + P - 1) / P;
+  const bool interleaved = P == 1 && interleave(arrays_, rays);
   with_threads(options.threads, [&] {
     parallel_for(groups, std::max<std::size_t>(1, 256 / P), [&](std::size_t begin, std::size_t end) {
+      if (interleaved) {
+        trace_interleaved<W, false, in_flight>(
+            arrays_, rays.data(), begin, end, [&](std::size_t i, const Hit& h) { hits[i] = h; },
+            [&](std::size_t i) { hits[i] = intersect(rays[i]); });
+        return;
+      }
       for (std::size_t g = begin; g < end; ++g) {
         const std::size_t first = g * P, count = std::min(P, rays.size() - first);
         if (P == 1) {
@@ -133,8 +159,15 @@ template <int W>
 void BvhScene<W>::occluded(std::span<const Ray> rays, std::span<std::uint8_t> out, const QueryOptions& options) const {
   const std::size_t P = packet_size(options.kernel, rays);
   const std::size_t groups = (rays.size() + P - 1) / P;
+  const bool interleaved = P == 1 && interleave(arrays_, rays);
   with_threads(options.threads, [&] {
     parallel_for(groups, std::max<std::size_t>(1, 256 / P), [&](std::size_t begin, std::size_t end) {
+      if (interleaved) {
+        trace_interleaved<W, true, in_flight>(
+            arrays_, rays.data(), begin, end, [&](std::size_t i, const Hit& h) { out[i] = h.is_hit() ? 1 : 0; },
+            [&](std::size_t i) { out[i] = occluded(rays[i]) ? 1 : 0; });
+        return;
+      }
       for (std::size_t g = begin; g < end; ++g) {
         const std::size_t first = g * P, count = std::min(P, rays.size() - first);
         if (P == 1) {

@@ -11,7 +11,8 @@
 // more time than it saves there). A ray leaving a surface (shadow, occlusion rays) first meets the boxes around
 // its own origin, whose triangles it cannot hit; the far boxes are where an occluder is. A pushed
 // child is prefetched (its node, or its leaf's first lines), so its load overlaps the work on the other subtree.
-// Leaves are intersected W triangles at a time (watertight_simd.hpp).
+// Leaves are intersected W triangles at a time (watertight_simd.hpp). The loop body is trace1_step (one node or
+// leaf), so the interleaved batch kernel (ray_interleaved.hpp) runs exactly the same steps for each of its rays.
 //
 // Ties: a hit replaces the current one when t is smaller, or equal with a smaller prim id -- the naive baseline's
 // rule -- so the answer does not depend on the traversal order. Culling is therefore strict (entries at exactly
@@ -97,7 +98,102 @@ enum class TracePass {
   complete,        ///< `best` is the answer
   stack_overflow,  ///< the tree is deeper than the stack allows (`best` incomplete)
   uncertain,       ///< Careful = false only: a leaf lane needs the exact fallback; redo the ray with Careful = true
+  running,         ///< trace1_step only: `cur` holds the next node or leaf to visit
 };
+
+/// One step of a traversal pass: visits `cur` (a node: its children hit are pushed onto stack[0, sp) or descended
+/// into; a leaf: its blocks are intersected, merging hits into `best` and lowering `tfar`, the inclusive culling
+/// bound), then sets `cur` to the next entry to visit. Returns running, or how the pass ended. trace1_pass loops
+/// over it; the interleaved batch kernel (ray_interleaved.hpp) alternates the steps of several rays.
+template <int W, bool AnyHit, bool Robust, bool Careful>
+[[gnu::always_inline]] inline TracePass trace1_step(const WideNode<W>* nodes, const TriangleBlock<W>* blocks,
+                                                    const NodeRayV<W>& nr, LazyWatertightRay<W>& tri,
+                                                    StackEntry* stack, int& sp, std::uint32_t& cur,
+                                                    float& tfar, Hit& best) {
+  using namespace simd;
+  if (ChildRef::is_inner(cur)) [[likely]] {
+    const WideNode<W>& node = nodes[ChildRef::node_index(cur)];
+    vfloat<W> tnear;
+    std::uint32_t mask = intersect_node<W, Robust>(node, nr, tfar, tnear);
+    if (mask != 0) {
+      const int first = first_bit(mask);
+      mask = clear_first(mask);
+      if (mask == 0) {  // one child: descend without touching the stack
+        cur = node.child[first];
+        return TracePass::running;
+      }
+      if (sp + W > stack_capacity<W>) return TracePass::stack_overflow;
+      alignas(64) float tn[W];
+      store<W>(tn, tnear);
+      const int second = first_bit(mask);
+      mask = clear_first(mask);
+      if (mask == 0) {  // two children: descend into the nearer (any hit: the farther), push the other
+        const bool swap = AnyHit ? tn[second] > tn[first] : tn[second] < tn[first];
+        const int next = swap ? second : first, later = swap ? first : second;
+        stack[sp++] = {node.child[later], tn[later]};
+        single_detail::prefetch_child<W>(nodes, blocks, node.child[later]);
+        cur = node.child[next];
+        return TracePass::running;
+      }
+      if constexpr (AnyHit) {
+        // Three or more: descend into the farthest, push the others unsorted (sorting them costs more time
+        // than the order saves on random rays; the farthest first is what pays on shadow rays).
+        const std::uint32_t hit = (1u << first) | (1u << second) | mask;
+        const int far = single_detail::farthest_lane<W>(tnear, hit);
+        for (std::uint32_t m = hit & ~(1u << far); m; m = clear_first(m)) {
+          const int i = first_bit(m);
+          stack[sp++] = {node.child[i], tn[i]};
+          single_detail::prefetch_child<W>(nodes, blocks, node.child[i]);
+        }
+        cur = node.child[far];
+        return TracePass::running;
+      }
+      StackEntry* base = stack + sp;
+      stack[sp++] = {node.child[first], tn[first]};
+      stack[sp++] = {node.child[second], tn[second]};
+      single_detail::prefetch_child<W>(nodes, blocks, node.child[first]);
+      single_detail::prefetch_child<W>(nodes, blocks, node.child[second]);
+      for (; mask; mask = clear_first(mask)) {
+        const int i = first_bit(mask);
+        stack[sp++] = {node.child[i], tn[i]};
+        single_detail::prefetch_child<W>(nodes, blocks, node.child[i]);
+      }
+      single_detail::sort_far_to_near(base, stack + sp);
+      cur = stack[--sp].ref;
+      return TracePass::running;
+    }
+  } else {
+    // Leaf: its triangle blocks, W triangles at a time.
+    const std::uint32_t first = ChildRef::first_block(cur), count = ChildRef::block_count(cur);
+    const WatertightRayV<W>& tr = tri.get();
+    for (std::uint32_t b = first; b < first + count; ++b) {
+      const BlockHits<W> h = intersect_block<W, AnyHit, Careful>(tr, blocks[b], tfar);
+      if constexpr (AnyHit) {
+        if (h.mask != 0) {
+          best.prim = blocks[b].prim[first_bit(h.mask)];
+          return TracePass::complete;
+        }
+      }
+      if constexpr (!Careful) {
+        if (h.uncertain != 0) return TracePass::uncertain;
+      }
+      if constexpr (!AnyHit) {
+        if (h.mask == 0) continue;
+        single_detail::merge_block_hits<W>(h, blocks[b], best);
+        tfar = best.t;
+      }
+    }
+  }
+  // Pop the nearest entry that may still hold a closer (or tied) hit.
+  for (;;) {
+    if (sp == 0) return TracePass::complete;
+    const StackEntry e = stack[--sp];
+    if (AnyHit || e.t <= tfar) {
+      cur = e.ref;
+      return TracePass::running;
+    }
+  }
+}
 
 /// One traversal pass of a valid ray (NodeRay::valid) through the subtree `start`, merging its hits into `best`.
 /// Careful = false is the fast pass: its loop contains no function call, so the compiler keeps the ray in
@@ -107,97 +203,15 @@ enum class TracePass {
 template <int W, bool AnyHit, bool Robust, bool Careful>
 TracePass trace1_pass(const BvhArrays<W>& bvh, const NodeRayV<W>& nr, LazyWatertightRay<W>& tri,
                       std::uint32_t start, Hit& best) {
-  using namespace simd;
   const WideNode<W>* nodes = bvh.nodes.data();
   const TriangleBlock<W>* blocks = bvh.blocks.data();
-
   StackEntry stack[stack_capacity<W>];
   int sp = 0;
   std::uint32_t cur = start;
   float tfar = AnyHit ? nr.tmax : std::min(nr.tmax, best.t);  // closest hit so far (inclusive bound)
   for (;;) {
-    if (ChildRef::is_inner(cur)) {
-      const WideNode<W>& node = nodes[ChildRef::node_index(cur)];
-      vfloat<W> tnear;
-      std::uint32_t mask = intersect_node<W, Robust>(node, nr, tfar, tnear);
-      if (mask != 0) {
-        const int first = first_bit(mask);
-        mask = clear_first(mask);
-        if (mask == 0) {  // one child: descend without touching the stack
-          cur = node.child[first];
-          continue;
-        }
-        if (sp + W > stack_capacity<W>) return TracePass::stack_overflow;
-        alignas(64) float tn[W];
-        store<W>(tn, tnear);
-        const int second = first_bit(mask);
-        mask = clear_first(mask);
-        if (mask == 0) {  // two children: descend into the nearer (any hit: the farther), push the other
-          const bool swap = AnyHit ? tn[second] > tn[first] : tn[second] < tn[first];
-          const int next = swap ? second : first, later = swap ? first : second;
-          stack[sp++] = {node.child[later], tn[later]};
-          single_detail::prefetch_child<W>(nodes, blocks, node.child[later]);
-          cur = node.child[next];
-          continue;
-        }
-        if constexpr (AnyHit) {
-          // Three or more: descend into the farthest, push the others unsorted (sorting them costs more time
-          // than the order saves on random rays; the farthest first is what pays on shadow rays).
-          const std::uint32_t hit = (1u << first) | (1u << second) | mask;
-          const int far = single_detail::farthest_lane<W>(tnear, hit);
-          for (std::uint32_t m = hit & ~(1u << far); m; m = clear_first(m)) {
-            const int i = first_bit(m);
-            stack[sp++] = {node.child[i], tn[i]};
-            single_detail::prefetch_child<W>(nodes, blocks, node.child[i]);
-          }
-          cur = node.child[far];
-          continue;
-        }
-        StackEntry* base = stack + sp;
-        stack[sp++] = {node.child[first], tn[first]};
-        stack[sp++] = {node.child[second], tn[second]};
-        single_detail::prefetch_child<W>(nodes, blocks, node.child[first]);
-        single_detail::prefetch_child<W>(nodes, blocks, node.child[second]);
-        for (; mask; mask = clear_first(mask)) {
-          const int i = first_bit(mask);
-          stack[sp++] = {node.child[i], tn[i]};
-          single_detail::prefetch_child<W>(nodes, blocks, node.child[i]);
-        }
-        single_detail::sort_far_to_near(base, stack + sp);
-        cur = stack[--sp].ref;
-        continue;
-      }
-    } else {
-      // Leaf: its triangle blocks, W triangles at a time.
-      const std::uint32_t first = ChildRef::first_block(cur), count = ChildRef::block_count(cur);
-      const WatertightRayV<W>& tr = tri.get();
-      for (std::uint32_t b = first; b < first + count; ++b) {
-        const BlockHits<W> h = intersect_block<W, AnyHit, Careful>(tr, blocks[b], tfar);
-        if constexpr (AnyHit) {
-          if (h.mask != 0) {
-            best.prim = blocks[b].prim[first_bit(h.mask)];
-            return TracePass::complete;
-          }
-        }
-        if constexpr (!Careful) {
-          if (h.uncertain != 0) return TracePass::uncertain;
-        }
-        if constexpr (!AnyHit) {
-          if (h.mask == 0) continue;
-          single_detail::merge_block_hits<W>(h, blocks[b], best);
-          tfar = best.t;
-        }
-      }
-    }
-    // Pop the nearest entry that may still hold a closer (or tied) hit.
-    for (;;) {
-      if (sp == 0) return TracePass::complete;
-      const StackEntry e = stack[--sp];
-      if (AnyHit || e.t <= tfar) {
-        cur = e.ref;
-        break;
-      }
-    }
+    const TracePass p = trace1_step<W, AnyHit, Robust, Careful>(nodes, blocks, nr, tri, stack, sp, cur, tfar, best);
+    if (p != TracePass::running) return p;
   }
 }
 

@@ -1,0 +1,95 @@
+// The interleaved single-ray batch kernel (engine/src/query/ray_interleaved.hpp) on a hand-made tree deeper than
+// its stacks: the rays it cannot finish go to the per-ray kernel (`slow`), and no stack is overrun. Its answers
+// on real trees are checked ray by ray in test_ray_kernels.cpp (check_all_kernels).
+#include <doctest/doctest.h>
+
+#include <memory>
+#include <vector>
+
+#include "bvh/bvh_scene.hpp"
+#include "query/ray_interleaved.hpp"
+
+using namespace mq;
+
+namespace {
+
+template <int N>
+struct Width {
+  static constexpr int W = N;
+};
+
+/// A chain of `depth` nodes whose W child boxes all equal [-2, 2]^3: one lane links to the next node, the others
+/// are leaves sharing one block with one triangle (prim 0, in the plane z = 0). With equal entry distances the
+/// closest-hit kernel pops the last lane first and the any-hit kernel descends into the first: `inner_lane` is the
+/// lane it visits first, so each level leaves W - 1 entries on the stack.
+template <int W>
+std::shared_ptr<const detail::BvhScene<W>> chain(int depth, int inner_lane) {
+  auto nodes = std::make_shared<std::vector<detail::WideNode<W>>>(depth);
+  auto blocks = std::make_shared<std::vector<detail::TriangleBlock<W>>>(1);
+  detail::TriangleBlock<W>& b = (*blocks)[0];
+  for (int l = 0; l < W; ++l) {
+    b.v0_x[l] = -1, b.v0_y[l] = -1, b.v0_z[l] = 0;
+    b.v1_x[l] = 1, b.v1_y[l] = -1, b.v1_z[l] = 0;
+    b.v2_x[l] = 0, b.v2_y[l] = 1, b.v2_z[l] = 0;
+    b.prim[l] = l == 0 ? 0 : invalid_prim;
+  }
+  for (int d = 0; d < depth; ++d) {
+    detail::WideNode<W>& n = (*nodes)[d];
+    for (int l = 0; l < W; ++l) {
+      n.lo_x[l] = n.lo_y[l] = n.lo_z[l] = -2;
+      n.hi_x[l] = n.hi_y[l] = n.hi_z[l] = 2;
+      const bool inner = l == inner_lane && d + 1 < depth;
+      n.child[l] = inner ? detail::ChildRef::make_inner(static_cast<std::uint32_t>(d + 1))
+                         : detail::ChildRef::make_leaf(0, 1);
+      n.reserved[l] = 0;
+    }
+  }
+  detail::BvhArrays<W> a;
+  a.nodes = *nodes;
+  a.blocks = *blocks;
+  a.owner = std::make_shared<std::pair<decltype(nodes), decltype(blocks)>>(nodes, blocks);
+  const std::vector<Vec3> v{{-1, -1, 0}, {1, -1, 0}, {0, 1, 0}};
+  const std::vector<std::uint32_t> idx{0, 1, 2};
+  return std::make_shared<detail::BvhScene<W>>(Mesh::from_indexed(v, idx), std::move(a));
+}
+
+}  // namespace
+
+TEST_CASE_TEMPLATE("interleaved ray kernel: a tree deeper than the stacks goes to the per-ray kernel", T, Width<4>,
+                   Width<8>) {
+  constexpr int W = T::W;
+  // Oblique rays (the fast box form) through the triangle, and one beside it.
+  std::vector<Ray> rays;
+  for (int i = 0; i < 5; ++i) rays.push_back({{0.05f * i, 0.02f, -5.0f}, {0.01f, 0.02f, 1.0f}});
+  rays.push_back({{1.9f, 1.9f, -5.0f}, {0.001f, 0.002f, 1.0f}});
+  for (const int depth : {8, 400}) {
+    CAPTURE(depth);
+    for (const bool any_hit : {false, true}) {
+      CAPTURE(any_hit);
+      const auto scene = chain<W>(depth, any_hit ? 0 : W - 1);
+      std::vector<Hit> got(rays.size());
+      std::vector<int> slow(rays.size(), 0), done(rays.size(), 0);
+      auto on_done = [&](std::size_t i, const Hit& h) { got[i] = h, ++done[i]; };
+      auto on_slow = [&](std::size_t i) {
+        ++slow[i];
+        got[i] = any_hit ? Hit{0, scene->occluded(rays[i]) ? 0u : invalid_prim, 0, 0} : scene->intersect(rays[i]);
+      };
+      if (any_hit)
+        detail::trace_interleaved<W, true, 3>(scene->arrays(), rays.data(), 0, rays.size(), on_done, on_slow);
+      else
+        detail::trace_interleaved<W, false, 3>(scene->arrays(), rays.data(), 0, rays.size(), on_done, on_slow);
+      for (std::size_t i = 0; i < rays.size(); ++i) {
+        CAPTURE(i);
+        CHECK(done[i] + slow[i] == 1);
+        const Hit ref = scene->intersect_reference(rays[i]);
+        CHECK(got[i].prim == ref.prim);
+        if (!any_hit && ref.is_hit()) CHECK(got[i].t == ref.t);
+        CHECK(ref.is_hit() == (i < 5));
+        // A ray that reaches the deep levels cannot finish in the interleaved kernel's stacks; a shallow tree
+        // never needs the per-ray kernel for these rays.
+        if (depth == 8) CHECK(slow[i] == 0);
+        if (depth == 400) CHECK(slow[i] == 1);
+      }
+    }
+  }
+}
