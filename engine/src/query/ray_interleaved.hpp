@@ -6,7 +6,7 @@
 // This is the "asynchronous memory access chaining" idea (Kocberber et al. 2015, "Asynchronous Memory Access
 // Chaining", VLDB) applied to BVH traversal. Each ray's answer is exactly that of the one-ray kernel: the same
 // steps in the same order, only interleaved with other rays'. The batch calls use it for incoherent rays on trees
-// larger than the caches (ray_kernels.cpp), where it measured 1.4-1.8x faster than one ray at a time.
+// larger than the caches (ray_kernels.cpp), where it measured 1.5-2x faster than one ray at a time.
 //
 // Only the common case runs interleaved: valid rays whose box test takes the fast (FMA) form, in the fast pass.
 // A ray that needs the robust box form, meets an uncertain leaf lane (TracePass::uncertain) or a tree deeper than
@@ -42,6 +42,22 @@ struct InFlightRay {
   std::size_t index;
   StackEntry stack[stack_capacity<W>];
 };
+
+/// Starts loading all that the next step of a ray reads: a whole node, or every line of a leaf's blocks (a
+/// leaf of several blocks is read at once, unlike a pushed child, whose load only needs a head start). Measured on
+/// armadillo_s2 random rays (8 in flight; our/Embree CPU time): the first 4 lines of the first block only: closest
+/// 1.24-1.39, any hit 1.14-1.39; the whole leaf: 1.43-1.54, 1.65-1.80.
+template <int W>
+[[gnu::always_inline]] inline void prefetch_next(const WideNode<W>* nodes, const TriangleBlock<W>* blocks,
+                                                 std::uint32_t ref) {
+  if (ChildRef::is_inner(ref)) {
+    single_detail::prefetch_child<W>(nodes, blocks, ref);
+    return;
+  }
+  const char* p = reinterpret_cast<const char*>(blocks + ChildRef::first_block(ref));
+  const std::size_t bytes = ChildRef::block_count(ref) * sizeof(TriangleBlock<W>);
+  for (std::size_t b = 0; b < bytes; b += 64) __builtin_prefetch(p + b);
+}
 
 }  // namespace interleaved_detail
 
@@ -95,7 +111,7 @@ void trace_interleaved(const BvhArrays<W>& bvh, const Ray* rays, std::size_t fir
       const TracePass p = trace1_step<W, AnyHit, false, false>(nodes, blocks, l.nr, l.tri, l.stack, l.sp, l.cur,
                                                                  l.tfar, l.best);
       if (p == TracePass::running) {
-        single_detail::prefetch_child<W>(nodes, blocks, l.cur);
+        interleaved_detail::prefetch_next<W>(nodes, blocks, l.cur);
         continue;
       }
       if (p == TracePass::complete)
