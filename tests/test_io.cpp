@@ -4,8 +4,6 @@
 // and then answer every query safely, or are rejected.
 #include <doctest/doctest.h>
 
-#include <unistd.h>
-
 #include <cmath>
 #include <cstring>
 #include <filesystem>
@@ -19,6 +17,7 @@
 #include "io/tree_reader.hpp"
 #include "meshquery/meshquery.hpp"
 #include "support/scenes.hpp"
+#include "support/scratch.hpp"
 
 namespace {
 
@@ -26,11 +25,7 @@ namespace fs = std::filesystem;
 namespace tf = mq::detail::tree_file;
 using Bytes = std::vector<std::byte>;
 
-fs::path scratch(const std::string& name) {
-  const fs::path dir = fs::temp_directory_path() / ("mq_io_" + std::to_string(::getpid()));
-  fs::create_directories(dir);
-  return dir / name;
-}
+fs::path scratch(const std::string& name) { return mq::test::scratch_path(name); }
 
 // A valid W-wide BVH built by hand (independent of the engine's builder): leaves of up to two blocks of W
 // consecutive prims, grouped W at a time, with exact bounds. Nodes in pre-order, so nodes[0] is the root.

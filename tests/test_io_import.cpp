@@ -2,8 +2,6 @@
 // included, polygons fanned from their first vertex.
 #include <doctest/doctest.h>
 
-#include <unistd.h>
-
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -18,16 +16,13 @@
 
 #include "io/import/ply_reader.hpp"
 #include "meshquery/meshquery.hpp"
+#include "support/scratch.hpp"
 
 namespace {
 
 namespace fs = std::filesystem;
 
-fs::path scratch_dir() {
-  const fs::path dir = fs::temp_directory_path() / ("mq_import_" + std::to_string(::getpid()));
-  fs::create_directories(dir);
-  return dir;
-}
+fs::path scratch_dir() { return mq::test::scratch_dir(); }
 
 fs::path write_file(const std::string& name, const std::string& bytes) {
   const fs::path p = scratch_dir() / name;

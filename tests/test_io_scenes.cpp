@@ -2,8 +2,6 @@
 // answer every ray, occlusion and closest-point query exactly as the built scene does.
 #include <doctest/doctest.h>
 
-#include <unistd.h>
-
 #include <cmath>
 #include <cstring>
 #include <filesystem>
@@ -19,17 +17,14 @@
 #include "io/tree_reader.hpp"
 #include "meshquery/meshquery.hpp"
 #include "support/scenes.hpp"
+#include "support/scratch.hpp"
 #include "support/structures.hpp"
 
 namespace {
 
 namespace fs = std::filesystem;
 
-fs::path scratch(const std::string& name) {
-  const fs::path dir = fs::temp_directory_path() / ("mq_io_scenes_" + std::to_string(::getpid()));
-  fs::create_directories(dir);
-  return dir / name;
-}
+fs::path scratch(const std::string& name) { return mq::test::scratch_path(name); }
 
 bool same_hit(const mq::Hit& a, const mq::Hit& b) { return std::memcmp(&a, &b, sizeof(a)) == 0; }
 bool same_closest(const mq::ClosestPoint& a, const mq::ClosestPoint& b) { return std::memcmp(&a, &b, sizeof(a)) == 0; }
