@@ -6,6 +6,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -287,4 +288,39 @@ TEST_CASE("io: damage anywhere in a large BVH file is found on every load path (
   std::vector<std::byte> tail = full;  // the very last byte of the file
   tail.back() ^= std::byte{1};
   expect(tail, "checksum mismatch", "flipped last byte", true);
+}
+
+TEST_CASE("io: a tree loaded into memory does not depend on its file (truncated, rewritten, deleted after load)") {
+  // LoadMode::memory owns its bytes; LoadMode::mmap is documented to need the file unchanged, so it is not tested
+  // here. Sizes below and above AlignedBuffer::huge_threshold and a multi-megabyte file; every structure that the
+  // format stores; both validation levels and 1 and 2 threads.
+  for (std::size_t tris : {std::size_t{300}, std::size_t{40000}}) {
+    for (const mq::test::StructureConfig& config : mq::test::all_structures()) {
+      const mq::Mesh mesh = mq::test::random_soup(31, tris);
+      mq::BuildOptions options = config.options;
+      const mq::Scene built = mq::Scene::build(mesh, options);
+      const std::vector<std::byte> bytes = mq::serialize_scene(built);
+      for (mq::Validation v : {mq::Validation::integrity, mq::Validation::full})
+        for (int threads : {1, 2}) {
+          const std::string what = config.name + " / " + std::to_string(tris) + " tris / " + mq::to_string(v) +
+                                   " / t" + std::to_string(threads);
+          const fs::path path = scratch("owned.tree");
+          mq::save_scene(built, path.string());
+          std::optional<mq::Scene> loaded = mq::load_scene(path.string(), {.mode = mq::LoadMode::memory,
+                                                                           .validation = v, .threads = threads});
+          // Truncate to nothing, grow back with garbage in place (same inode), then delete.
+          fs::resize_file(path, 0);
+          {
+            std::vector<char> garbage(bytes.size(), static_cast<char>(0x5A));
+            std::ofstream out(path, std::ios::binary | std::ios::in);
+            out.write(garbage.data(), static_cast<std::streamsize>(garbage.size()));
+          }
+          CHECK_MESSAGE(mq::serialize_scene(*loaded) == bytes, what << ": after rewriting");
+          check_same_answers(built, *loaded, what + ": after rewriting");
+          fs::remove(path);
+          CHECK_MESSAGE(mq::serialize_scene(*loaded) == bytes, what << ": after deleting");
+          check_same_answers(built, *loaded, what + ": after deleting");
+        }
+    }
+  }
 }
