@@ -104,6 +104,14 @@ FileBytes map_file(const std::string& path) {
   constexpr int flags = MAP_PRIVATE;
   void* p = ::mmap(nullptr, size, PROT_READ, flags, d.fd, 0);
   if (p == MAP_FAILED) throw Error(path + ": cannot map: " + errno_text());
+#ifdef MADV_HUGEPAGE
+  // Where the file is not cached yet, page faults then read it into large folios (2 MiB where the file is that
+  // long), which this and later loads (of any process) map a folio at a time: one page-table entry per 2 MiB
+  // instead of 512. Project VM, kernel 6.18, ext4, file evicted then read in by a mapping: 57 MB tree, 54 of 55 MiB
+  // PMD-mapped with the hint, 14 MiB without, mapping it again then costs 0.22 instead of 2.3 ms; 1.4 MB tree,
+  // mapping again 0.026 instead of 0.114 ms. Folios already cached are used as they are. A hint: failure is harmless.
+  ::madvise(p, size, MADV_HUGEPAGE);
+#endif
   mapping->data = p;
   mapping->size = size;
   const std::span<const std::byte> bytes(static_cast<const std::byte*>(p), size);
