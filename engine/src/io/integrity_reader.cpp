@@ -1,11 +1,15 @@
 // Validation::integrity: one pass over the file that hashes each piece of a section and then checks it while it is
 // in cache: the mesh indices, the BVH nodes in array order and the block lanes (bvh_integrity.hpp), or KdTreeScene's
-// own checks. The BVH's blocks go to a second thread when the load may use two and the file is large enough.
+// own checks. The BVH's blocks go to a second thread when the load may use two and the file is large enough; loading
+// into memory, the first thread then also fetches block pieces from the back (PieceClaims).
 #include <algorithm>
+#include <atomic>
+#include <cstdint>
 #include <exception>
 #include <functional>
 #include <optional>
 #include <type_traits>
+#include <vector>
 
 #include "build/executor.hpp"
 #include "bvh/bvh_scene.hpp"
@@ -20,6 +24,54 @@ namespace {
 // Bytes fetched, hashed and checked at a time: a piece is still in the 1 MiB L2 when its check reads it.
 constexpr std::size_t piece_bytes = std::size_t{256} << 10;
 
+// The pieces of one section that two threads may fetch (memory mode, split loads): the thread that hashes and
+// checks the section takes them front to back, a helper that finished its own sections fetches from the back until
+// the two meet. Each piece is fetched exactly once, by whichever thread claims it first; the front thread waits only
+// for a piece the helper is fetching at that moment.
+class PieceClaims {
+ public:
+  explicit PieceClaims(std::size_t pieces) : state_(pieces) {}
+  /// The front thread: piece i holds the file's bytes on return (fetched here with `fetch()` unless the helper
+  /// claimed it first). Throws what fetch throws.
+  template <class Fetch>
+  void take(std::size_t i, Fetch&& fetch) {
+    if (i == 0) started_.store(true, std::memory_order_relaxed);
+    std::uint8_t expected = free_;
+    if (state_[i].compare_exchange_strong(expected, fetching_, std::memory_order_acquire)) {
+      fetch();  // a failure leaves the piece claimed: the helper stops at it, the load fails with this error
+      state_[i].store(ready_, std::memory_order_release);
+      return;
+    }
+    while ((expected = state_[i].load(std::memory_order_acquire)) == fetching_) state_[i].wait(fetching_);
+    if (expected != ready_) fetch();  // the helper's fetch failed: fetching here throws the read error
+  }
+  /// The helper: fetches pieces from the back with `fetch(i)` until it reaches one the front thread claimed. Does
+  /// nothing when the front thread has not started (it runs later on this thread: fetching ahead of it here would
+  /// only take the pieces out of cache order).
+  template <class Fetch>
+  void help(Fetch&& fetch) {
+    if (!started_.load(std::memory_order_relaxed)) return;
+    for (std::size_t i = state_.size(); i-- > 0;) {
+      std::uint8_t expected = free_;
+      if (!state_[i].compare_exchange_strong(expected, fetching_, std::memory_order_acquire)) return;
+      try {
+        fetch(i);
+      } catch (...) {
+        state_[i].store(failed_, std::memory_order_release);
+        state_[i].notify_all();
+        throw;
+      }
+      state_[i].store(ready_, std::memory_order_release);
+      state_[i].notify_all();
+    }
+  }
+
+ private:
+  static constexpr std::uint8_t free_ = 0, fetching_ = 1, ready_ = 2, failed_ = 3;
+  std::vector<std::atomic<std::uint8_t>> state_;
+  std::atomic<bool> started_{false};
+};
+
 // One thread's share of an integrity-level load: its sections front to back in pieces, each piece fetched (memory
 // mode), hashed and then checked while in cache. The first structural error is kept and later checks are skipped,
 // but the hashing goes on, so parse_integrity can prefer a checksum mismatch (the same error on every thread count).
@@ -29,18 +81,28 @@ class IntegrityPass {
       : file_(file), h_(h), sums_(sums) {}
 
   /// Table entry i; check(first, end) is called for consecutive element ranges covering the section.
+  /// With `claims` (pieces(i) of them), a helper thread may fetch some of the pieces (PieceClaims).
   template <class Check>
-  void section(std::uint32_t i, Check&& check) {
+  void section(std::uint32_t i, Check&& check, PieceClaims* claims = nullptr) {
     const SectionEntry& e = h_.sections[i];
-    const std::size_t per_piece = std::max<std::size_t>(1, piece_bytes / e.element_bytes);
+    const std::size_t per_piece = elements_per_piece(e);
     tf::IncrementalChecksum sum(file_.bytes.data() + e.offset, e.count * e.element_bytes);
     for (std::size_t first = 0; first < e.count; first += per_piece) {
       const std::size_t end = std::min<std::size_t>(e.count, first + per_piece);
-      file_.ensure_range(e.offset + first * e.element_bytes, e.offset + end * e.element_bytes);
+      auto fetch = [&] { file_.ensure_range(e.offset + first * e.element_bytes, e.offset + end * e.element_bytes); };
+      if (claims != nullptr) claims->take(first / per_piece, fetch);
+      else fetch();
       if (verify_checksums) sum.advance_to(end * e.element_bytes);
       then([&] { check(first, end); });
     }
     if (verify_checksums) sums_[i] = sum.digest();
+  }
+  /// Elements per piece of a section, and the number of pieces.
+  static std::size_t elements_per_piece(const SectionEntry& e) {
+    return std::max<std::size_t>(1, piece_bytes / e.element_bytes);
+  }
+  static std::size_t pieces(const SectionEntry& e) {
+    return (e.count + elements_per_piece(e) - 1) / elements_per_piece(e);
   }
   /// Table entry i, hashed only.
   void section(std::uint32_t i) {
@@ -118,12 +180,29 @@ class IntegrityLoad {
       mesh_pass_.section(at_[SectionKind::bvh_nodes], [&](std::size_t first, std::size_t end) { tree.check(first, end); });
       mesh_pass_.then([&] { tree.finish(); });
     };
+    // Memory mode, split: the thread of the mesh and nodes then fetches block pieces from the back.
+    const SectionEntry& blocks_entry = h_.sections[at_[SectionKind::bvh_blocks]];
+    std::optional<PieceClaims> claims;
+    if (split && file_.fetch_range) claims.emplace(IntegrityPass::pieces(blocks_entry));
     auto block_lanes = [&] {
-      blocks_pass_.section(at_[SectionKind::bvh_blocks], [&](std::size_t first, std::size_t end) {
+      auto lanes = [&](std::size_t first, std::size_t end) {
         validate_bvh_blocks<W>(blocks, first, end, h_.triangle_count, r_.name);
+      };
+      blocks_pass_.section(at_[SectionKind::bvh_blocks], lanes, claims ? &*claims : nullptr);
+    };
+    auto help_blocks = [&] {
+      const std::size_t per_piece = IntegrityPass::elements_per_piece(blocks_entry);
+      claims->help([&](std::size_t piece) {
+        const std::size_t first = piece * per_piece, end = std::min<std::size_t>(blocks_entry.count, first + per_piece);
+        file_.ensure_range(blocks_entry.offset + first * blocks_entry.element_bytes,
+                           blocks_entry.offset + end * blocks_entry.element_bytes);
       });
     };
-    if (split) side_by_side(mesh_and_nodes, block_lanes);
+    auto mesh_nodes_then_help = [&] {
+      mesh_and_nodes();
+      if (claims) help_blocks();
+    };
+    if (split) side_by_side(mesh_nodes_then_help, block_lanes);
     else mesh_and_nodes(), block_lanes();
     return [this, nodes, blocks] {
       BvhArrays<W> arrays{nodes, blocks, file_.owner, options_of(h_), h_.build_seconds};
@@ -206,8 +285,8 @@ Scene parse_integrity(const FileBytes& file, const FileHeader& h, const Reader& 
   if (s == Structure::bvh && h.block_width != h.node_width)
     r.fail("block width " + n2s(h.block_width) + " != node width " + n2s(h.node_width));
   const int force = integrity_split_override.load();
-  const bool split = resolve_threads(threads) >= 2 && force != 1 &&
-                     (force == 2 || file.bytes.size() >= integrity_split_bytes);
+  const std::size_t split_bytes = file.fetch_range ? integrity_split_bytes_memory : integrity_split_bytes;
+  const bool split = resolve_threads(threads) >= 2 && force != 1 && (force == 2 || file.bytes.size() >= split_bytes);
   IntegrityLoad load(file, h, r);
   const std::function<Scene()> finish = s != Structure::bvh ? load.run_other()
                                         : h.node_width == 4 ? load.run_bvh<4>(split)
