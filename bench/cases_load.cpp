@@ -2,6 +2,9 @@
 // building the same tree. The target (the CLI issue's: load at least 20x faster than build) is on the default level,
 // Validation::integrity (checksums and structure); the full semantic proof (Validation::full) is reported without a
 // target. Needs mq::save_scene / mq::load_scene from io.hpp (MQB_HAVE_IO, detected at configure time).
+#include <fcntl.h>
+#include <unistd.h>
+
 #include <filesystem>
 #include <set>
 
@@ -40,6 +43,19 @@ std::string tree_file(const std::string& scene, std::string& error) {
   return path;
 }
 
+// Drops the tree file from the page cache, so that the case's first (untimed) load reads it in from storage as a
+// loader of that mode does, and the timed loads then find the file cached the way that load left it. Without this,
+// the cached file kept whatever folio sizes the kernel gave it when the bench wrote it, which depends on how
+// fragmented memory was at that moment (project VM: a 57 MB tree written mid-run sat 14 of 55 MiB in 2 MiB folios,
+// rewritten on a quieter machine 54 MiB, and mapping it cost 2.3 vs 0.22 ms). The file is flushed (fsync) when
+// written, so every page can be dropped.
+void drop_from_page_cache(const std::string& path) {
+  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+  if (fd < 0) return;
+  ::posix_fadvise(fd, 0, 0, POSIX_FADV_DONTNEED);
+  ::close(fd);
+}
+
 // The loaded tree answers 2048 random rays exactly like the tree it was saved from.
 void check_loaded(const std::string& name, const std::string& scene, const mq::Scene& loaded) {
   static std::set<std::string> seen;
@@ -66,6 +82,7 @@ std::string add_load_case(const std::string& scene, mq::LoadMode mode, mq::Valid
     if (!try_mq(st, [&] { path = tree_file(scene, error); })) return;
     if (path.empty()) return st.SkipWithError(("meshquery: " + error).c_str());
     std::optional<mq::Scene> loaded;
+    drop_from_page_cache(path);
     if (!try_mq(st, [&] {
           loaded = mq::load_scene(path, options);
           check_loaded(name, scene, *loaded);
