@@ -13,8 +13,9 @@ namespace mq {
 
 /// How load_scene obtains the file's bytes. Both validate the file identically before returning.
 enum class LoadMode : std::uint8_t {
-  mmap,    ///< map the file read-only and use it in place (zero-copy); the mapping lives as long as the Scene
-  memory,  ///< read the file into one owned, 64-byte aligned buffer
+  mmap,    ///< map the file read-only and use it in place (zero-copy); the mapping lives as long as the Scene,
+           ///< so the file must not be truncated or rewritten in place meanwhile (deleting or renaming over it is fine)
+  memory,  ///< read the file into one owned, 64-byte aligned buffer; the Scene does not depend on the file afterwards
 };
 
 /// The current tree-file format version; load_scene rejects every other version with a message.
