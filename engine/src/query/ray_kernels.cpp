@@ -74,16 +74,20 @@ void occluded_packet(const BvhScene<W>& scene, std::span<const Ray> rays, std::u
 
 /// Rays in flight in the single-ray batch kernel when it interleaves (ray_interleaved.hpp). CPU time, BVH8, one
 /// thread, random closest-hit rays, against Embree's rtcIntersect1 in the same process: armadillo_s2 (832K) 1 / 4 /
-/// 8 / 12 in flight 0.86 / 1.07 / 1.24 / 1.25-1.28 (noisy), armadillo_s4 (13.3M) 0.87 / 1.34 / 1.53-1.60.
+/// 8 / 12 in flight 0.86 / 1.07 / 1.24 / 1.25-1.28 (noisy), armadillo_s4 (13.3M) 0.87 / 1.34 / 1.53-1.60 (before
+/// prefetch_next took whole leaves).
 constexpr int in_flight = 8;
-/// Trees from this size up (nodes and triangle blocks) are traversed with several rays in flight. Below, the tree
-/// stays in the caches and interleaving measured neutral to 5% slower (armadillo, 2.6 MB; sphere20k).
-constexpr std::size_t interleave_min_bytes = std::size_t{8} << 20;
+/// Trees from this size up (nodes and triangle blocks; 4x a Zen 3 core's L2) are traversed with several rays in
+/// flight. Our/Embree CPU time, 8 in flight vs the plain loop, one thread: armadillo (2.6 MB) random closest
+/// 1.07-1.14 -> 1.16-1.56, random any 0.90-1.05 -> 1.19-1.37, shadow 1.39-1.61 -> 1.80-1.90; sphere20k (1.0 MB)
+/// random closest 0.79-0.87 -> 0.82-0.93, random any unchanged, shadow 0.78-0.81 -> 0.67-0.70 (hence the limit).
+constexpr std::size_t interleave_min_bytes = std::size_t{2} << 20;
 
-/// Whether a single-ray batch runs interleaved: only when the tree is much larger than the caches and the rays
+/// Whether a single-ray batch runs interleaved: only when the tree is well beyond the L2 cache and the rays
 /// are incoherent, so that each ray waits on memory and other rays' work can fill the wait. On a cache-resident
 /// tree, or for coherent rays (which find their nodes in cache, left there by their neighbours), interleaving only
-/// adds instructions: the plain per-ray loop is kept.
+/// adds work (camera rays, 8 in flight: armadillo 0.89-0.92 -> 0.71, sphere20k 0.85-1.02 -> 0.65 of Embree's
+/// speed): the plain per-ray loop is kept.
 template <int W>
 bool interleave(const BvhArrays<W>& bvh, std::span<const Ray> rays) {
   const std::size_t bytes = bvh.nodes.size() * sizeof(WideNode<W>) + bvh.blocks.size() * sizeof(TriangleBlock<W>);
