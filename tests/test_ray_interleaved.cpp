@@ -1,12 +1,13 @@
-// The interleaved single-ray batch kernel (engine/src/query/ray_interleaved.hpp) on a hand-made tree deeper than
-// its stacks: the rays it cannot finish go to the per-ray kernel (`slow`), and no stack is overrun. Its answers
-// on real trees are checked ray by ray in test_ray_kernels.cpp (check_all_kernels).
+// The single-ray batch kernels (engine/src/query/ray_interleaved.hpp, ray_batch1.hpp) on a hand-made tree deeper
+// than their stacks: the rays they cannot finish go to the per-ray kernel (`slow`), and no stack is overrun. Their
+// answers on real trees are checked ray by ray in test_ray_kernels.cpp (check_all_kernels).
 #include <doctest/doctest.h>
 
 #include <memory>
 #include <vector>
 
 #include "bvh/bvh_scene.hpp"
+#include "query/ray_batch1.hpp"
 #include "query/ray_interleaved.hpp"
 
 using namespace mq;
@@ -89,6 +90,49 @@ TEST_CASE_TEMPLATE("interleaved ray kernel: a tree deeper than the stacks goes t
         // never needs the per-ray kernel for these rays.
         if (depth == 8) CHECK(slow[i] == 0);
         if (depth == 400) CHECK(slow[i] == 1);
+      }
+    }
+  }
+}
+
+TEST_CASE_TEMPLATE("one-at-a-time ray batch kernel: deep trees and robust-form rays go to the per-ray kernel", T,
+                   Width<4>, Width<8>) {
+  constexpr int W = T::W;
+  // Oblique rays (the fast box form) through the triangle, one beside it, and one axis-parallel ray through it
+  // (a zero direction component: the robust box form, which this kernel leaves to the per-ray kernel).
+  std::vector<Ray> rays;
+  for (int i = 0; i < 5; ++i) rays.push_back({{0.05f * i, 0.02f, -5.0f}, {0.01f, 0.02f, 1.0f}});
+  rays.push_back({{1.9f, 1.9f, -5.0f}, {0.001f, 0.002f, 1.0f}});
+  rays.push_back({{0.1f, 0.1f, -5.0f}, {0.0f, 0.0f, 1.0f}});
+  for (const int depth : {8, 400}) {
+    CAPTURE(depth);
+    for (const bool any_hit : {false, true}) {
+      CAPTURE(any_hit);
+      const auto scene = chain<W>(depth, any_hit ? 0 : W - 1);
+      std::vector<Hit> got(rays.size());
+      std::vector<int> slow(rays.size(), 0), done(rays.size(), 0);
+      auto on_done = [&](std::size_t i, const Hit& h) { got[i] = h, ++done[i]; };
+      auto on_slow = [&](std::size_t i) {
+        ++slow[i];
+        got[i] = any_hit ? Hit{0, scene->occluded(rays[i]) ? 0u : invalid_prim, 0, 0} : scene->intersect(rays[i]);
+      };
+      if (any_hit)
+        detail::trace_batch1<W, true>(scene->arrays(), rays.data(), 0, rays.size(), on_done, on_slow);
+      else
+        detail::trace_batch1<W, false>(scene->arrays(), rays.data(), 0, rays.size(), on_done, on_slow);
+      for (std::size_t i = 0; i < rays.size(); ++i) {
+        CAPTURE(i);
+        CHECK(done[i] + slow[i] == 1);
+        const Hit ref = scene->intersect_reference(rays[i]);
+        CHECK(got[i].prim == ref.prim);
+        if (!any_hit && ref.is_hit()) CHECK(got[i].t == ref.t);
+        CHECK(ref.is_hit() == (i < 5 || i == 6));
+        if (i == 6) {
+          CHECK(slow[i] == 1);
+        } else {
+          if (depth == 8) CHECK(slow[i] == 0);
+          if (depth == 400) CHECK(slow[i] == 1);
+        }
       }
     }
   }

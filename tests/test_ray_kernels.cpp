@@ -12,6 +12,7 @@
 
 #include "bvh/bvh_scene.hpp"
 #include "math/watertight.hpp"
+#include "query/ray_batch1.hpp"
 #include "query/ray_interleaved.hpp"
 #include "query/ray_node_test.hpp"
 #include "support/scenes.hpp"
@@ -129,6 +130,24 @@ std::vector<Hit> check_all_kernels(const Scene& scene, const std::vector<Ray>& r
     }
   };
   interleaved(std::integral_constant<int, 1>{});
+  // The one-at-a-time batch kernel (ray_batch1.hpp), directly: the batch calls use it for small trees or
+  // coherent rays, so a given scene may not reach it through them.
+  {
+    std::vector<Hit> hits(rays.size(), Hit{0.0f, 7, 0.0f, 0.0f}), occ(rays.size(), Hit{0.0f, 7, 0.0f, 0.0f});
+    std::vector<int> answers(rays.size(), 0), occ_answers(rays.size(), 0);
+    detail::trace_batch1<W, false>(
+        bvh.arrays(), rays.data(), 0, rays.size(), [&](std::size_t i, const Hit& h) { hits[i] = h, ++answers[i]; },
+        [&](std::size_t i) { hits[i] = bvh.intersect(rays[i]), ++answers[i]; });
+    detail::trace_batch1<W, true>(
+        bvh.arrays(), rays.data(), 0, rays.size(), [&](std::size_t i, const Hit& h) { occ[i] = h, ++occ_answers[i]; },
+        [&](std::size_t i) { occ[i].prim = bvh.occluded(rays[i]) ? 0 : invalid_prim, ++occ_answers[i]; });
+    for (std::size_t i = 0; i < rays.size(); ++i) {
+      CHECK(answers[i] == 1);
+      CHECK(occ_answers[i] == 1);
+      if (!same_hit(hits[i], ref[i]) && failures++ < 5) report("batch1", i, hits[i]);
+      if (occ[i].is_hit() != ref[i].is_hit() && failures++ < 5) report("occluded batch1", i, occ[i]);
+    }
+  }
   interleaved(std::integral_constant<int, 2>{});
   interleaved(std::integral_constant<int, 4>{});
   CHECK(failures == 0);

@@ -5,6 +5,7 @@
 
 #include "build/executor.hpp"
 #include "bvh/bvh_scene.hpp"
+#include "query/ray_batch1.hpp"
 #include "query/ray_interleaved.hpp"
 #include "query/ray_packet.hpp"
 #include "query/ray_single.hpp"
@@ -87,7 +88,7 @@ constexpr std::size_t interleave_min_bytes = std::size_t{2} << 20;
 /// are incoherent, so that each ray waits on memory and other rays' work can fill the wait. On a cache-resident
 /// tree, or for coherent rays (which find their nodes in cache, left there by their neighbours), interleaving only
 /// adds work (camera rays, 8 in flight: armadillo 0.89-0.92 -> 0.71, sphere20k 0.85-1.02 -> 0.65 of Embree's
-/// speed): the plain per-ray loop is kept.
+/// speed): the one-at-a-time loop (ray_batch1.hpp) is kept.
 template <int W>
 bool interleave(const BvhArrays<W>& bvh, std::span<const Ray> rays) {
   const std::size_t bytes = bvh.nodes.size() * sizeof(WideNode<W>) + bvh.blocks.size() * sizeof(TriangleBlock<W>);
@@ -145,11 +146,15 @@ void BvhScene<W>::intersect(std::span<const Ray> rays, std::span<Hit> hits, cons
             [&](std::size_t i) { hits[i] = intersect(rays[i]); });
         return;
       }
+      if (P == 1) {
+        trace_batch1<W, false>(
+            arrays_, rays.data(), begin, end, [&](std::size_t i, const Hit& h) { hits[i] = h; },
+            [&](std::size_t i) { hits[i] = intersect(rays[i]); });
+        return;
+      }
       for (std::size_t g = begin; g < end; ++g) {
         const std::size_t first = g * P, count = std::min(P, rays.size() - first);
-        if (P == 1) {
-          hits[first] = intersect(rays[first]);
-        } else if (P == 8) {
+        if (P == 8) {
           closest_packet<W, 8>(*this, rays.subspan(first, count), hits.data() + first);
         } else {
           closest_packet<W, 16>(*this, rays.subspan(first, count), hits.data() + first);
@@ -172,11 +177,15 @@ void BvhScene<W>::occluded(std::span<const Ray> rays, std::span<std::uint8_t> ou
             [&](std::size_t i) { out[i] = occluded(rays[i]) ? 1 : 0; });
         return;
       }
+      if (P == 1) {
+        trace_batch1<W, true>(
+            arrays_, rays.data(), begin, end, [&](std::size_t i, const Hit& h) { out[i] = h.is_hit() ? 1 : 0; },
+            [&](std::size_t i) { out[i] = occluded(rays[i]) ? 1 : 0; });
+        return;
+      }
       for (std::size_t g = begin; g < end; ++g) {
         const std::size_t first = g * P, count = std::min(P, rays.size() - first);
-        if (P == 1) {
-          out[first] = occluded(rays[first]) ? 1 : 0;
-        } else if (P == 8) {
+        if (P == 8) {
           occluded_packet<W, 8>(*this, rays.subspan(first, count), out.data() + first);
         } else {
           occluded_packet<W, 16>(*this, rays.subspan(first, count), out.data() + first);
