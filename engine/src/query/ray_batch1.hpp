@@ -5,8 +5,9 @@
 // (sphere20k, BVH8), so the fixed cost around the traversal (a call per ray, the ray's constants stored to
 // memory and read back, the stack frame of the pass) was a third of its instructions.
 //
-// Only the common case runs here: valid rays whose box test takes the fast (FMA) form, in the fast pass. A ray
-// that needs the robust box form, meets an uncertain leaf lane (TracePass::uncertain) or a tree deeper than the
+// Only the common case runs here: valid rays whose box test takes the fast (FMA) form, in the fast pass. An
+// invalid ray (NaN, inf, zero direction, tmin > tmax: a miss that reads no node), a ray that needs the robust box
+// form, or one that meets an uncertain leaf lane (TracePass::uncertain) or a tree deeper than the
 // stack is handed to `slow`, the per-ray kernel, which answers it from scratch. Each answer is exactly the one-ray
 // kernel's: the same steps in the same order.
 #include <cstddef>
@@ -31,20 +32,15 @@ void trace_batch1(const BvhArrays<W>& bvh, const Ray* rays, std::size_t first, s
   StackEntry stack[stack_capacity<W>];
   for (std::size_t i = first; i < last; ++i) {
     const Ray& ray = rays[i];
-    const NodeRay n = make_node_ray<W>(ray);
-    if (!n.valid) [[unlikely]] {
-      done(i, Hit{});
-      continue;
-    }
-    if (n.robust) [[unlikely]] {
+    NodeRayV<W> nr;
+    if (!make_fast_node_ray<W>(ray, nr)) [[unlikely]] {  // invalid or robust-form: the per-ray kernel
       slow(i);
       continue;
     }
-    const NodeRayV<W> nr(n, std::false_type{});
     LazyWatertightRay<W> tri(ray);
     int sp = 0;
     std::uint32_t cur = ChildRef::make_inner(0);
-    float tfar = n.tmax;
+    float tfar = nr.tmax;
     Hit best;
     TracePass p;
     do {

@@ -102,6 +102,7 @@ struct NodeRayV {
   int near_off[3], far_off[3];
   float tmax;
 
+  NodeRayV() = default;  // unset: assign before use (make_fast_node_ray)
   explicit NodeRayV(const NodeRay& n) : tmin(n.tmin), tmax(n.tmax) {
     for (int k = 0; k < 3; ++k) {
       // Each form broadcasts only what it reads; the other form's fields are zero.
@@ -130,6 +131,43 @@ struct NodeRayV {
     }
   }
 };
+
+/// The fast-form NodeRayV of `r` straight from the ray (no NodeRay in between), for the batch loops, which answer
+/// every other ray with the per-ray kernel. Returns true, with `v` set as NodeRayV(make_node_ray<W>(r),
+/// std::false_type{}) would set it, exactly when make_node_ray<W>(r) is valid and not robust; false leaves `v`
+/// unspecified. The test is shorter than make_node_ray's: on x, y, z, 0 < |1/d| < inf (d finite, not zero or
+/// denormal), |org * rdir| + 2 pad < 1e37 (which fails for an inf or NaN origin, since 1/d is finite and nonzero
+/// there), and tmin <= tmax.
+template <int W>
+[[gnu::always_inline]] inline bool make_fast_node_ray(const Ray& r, NodeRayV<W>& v) {
+  using v4 = simd::vfloat<4>;
+  using vf = simd::vfloat<W>;
+  static_assert(sizeof(Ray) == 32 && offsetof(Ray, direction) == 12);
+  const v4 o = simd::loadu<4>(&r.origin.x), d = simd::loadu<4>(&r.direction.x);  // lane 3: ignored
+  const v4 rdir = v4(1.0f) / d;
+  const v4 c = o * rdir;
+  const v4 ac = simd::abs<4>(c), ar = simd::abs<4>(rdir);
+  const v4 pad = ac * v4(node_widen);
+  const std::uint32_t ok =
+      simd::movemask<4>((ar < v4(inf)) & (ar > v4(0.0f)) & (ac + (pad + pad) < v4(1e37f))) & 7u;
+  if (ok != 7u || !(r.tmin <= r.tmax)) return false;
+  alignas(16) float cn[4], cf[4], rd[4];
+  simd::store<4>(cn, c + pad);
+  simd::store<4>(cf, c - pad);
+  simd::store<4>(rd, rdir);
+  const std::uint32_t neg = simd::sign_bits<4>(d) & 7u;
+  for (int k = 0; k < 3; ++k) {
+    v.c_near[k] = vf(cn[k]);
+    v.c_far[k] = vf(cf[k]);
+    v.rdir[k] = vf(rd[k]);
+    const bool nk = (neg >> k) & 1u;
+    v.near_off[k] = (nk ? 3 + k : k) * W;
+    v.far_off[k] = (nk ? k : 3 + k) * W;
+  }
+  v.tmin = vf(r.tmin);
+  v.tmax = r.tmax;
+  return true;
+}
 
 /// Tests the ray against the W child boxes of `node` within [ray.tmin, tfar_limit] (inclusive). Returns the bit
 /// set of children hit; `tnear` receives each child's (widened) entry distance. Empty lanes never hit.
