@@ -197,7 +197,7 @@ inline std::uint32_t intersect_node(const WideNode<W>& node, const NodeRayV<W>& 
     t1 = min<W>(min<W>(tf[0], tf[1]), min<W>(tf[2], vf(tfar_limit)));
   }
   const vf eps(node_widen);
-  t0 = fmadd<W>(-abs<W>(t0), eps, t0);
+  t0 = fnmadd<W>(abs<W>(t0), eps, t0);
   t1 = fmadd<W>(abs<W>(t1), eps, t1);
   tnear = t0;
   return movemask<W>(t0 <= t1);

@@ -160,6 +160,24 @@ inline vfloat<W> fmsub(const vfloat<W>& a, const vfloat<W>& b, const vfloat<W>& 
   }
 }
 
+/// c - a * b with a single rounding when the ISA has FMA.
+template <int W>
+inline vfloat<W> fnmadd(const vfloat<W>& a, const vfloat<W>& b, const vfloat<W>& c) {
+  if constexpr (W == 4) {
+#if defined(__FMA__)
+    return vfloat<4>(_mm_fnmadd_ps(a, b, c));
+#else
+    return c - a * b;
+#endif
+  } else if constexpr (W == 8) {
+    return vfloat<8>(_mm256_fnmadd_ps(a, b, c));
+  } else {
+#if defined(__AVX512F__)
+    return vfloat<W>(_mm512_fnmadd_ps(a, b, c));
+#endif
+  }
+}
+
 template <int W>
 inline vfloat<W> select(const vmask<W>& m, const vfloat<W>& a, const vfloat<W>& b) {
   return xsimd::select(m, a, b);
