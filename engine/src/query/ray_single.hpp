@@ -4,7 +4,9 @@
 // Each step tests all W children of a node at once (ray_node_test.hpp). Closest hit: the children hit are ordered
 // by entry distance and pushed far to near with that distance, so a popped entry farther than the current hit is
 // skipped (Embree kernels/bvh/bvh_traverser1.h; pbrt-v4 BVHAggregate::Intersect is the scalar shape). Fast paths:
-// no child hit (pop) and exactly one (descend, no push). Any hit: exit at the first hit, descending into the
+// no child hit (pop) and exactly one (descend, no push); two are ordered by masks and three or four by
+// compare-exchange networks on packed (t, ref) keys, all without branches (which child is nearer is a coin toss
+// for incoherent rays). Any hit: exit at the first hit, descending into the
 // FARTHEST child hit first (the others pushed unsorted). Measured (BVH8, 2^16 bench rays; blocks tested per ray,
 // lane order / all sorted farthest first / farthest only): shadow rays sphere20k 4.56 / 3.27 / 3.26, armadillo
 // 4.42 / 2.78 / 2.77; random rays sphere20k 1.75 / 1.73 / 1.76, armadillo 0.98 / 0.94 / 0.97 (the full sort costs
@@ -18,6 +20,7 @@
 // rule -- so the answer does not depend on the traversal order. Culling is therefore strict (entries at exactly
 // the current t are still visited).
 #include <algorithm>
+#include <bit>
 #include <cstdint>
 
 #include "bvh/bvh_scene.hpp"
@@ -48,6 +51,22 @@ inline void sort_far_to_near(StackEntry* first, StackEntry* last) {
     for (; j > first && (j - 1)->t < e.t; --j) *j = *(j - 1);
     *j = e;
   }
+}
+
+/// A stack entry as one integer that orders entries by t (then ref) when t >= 0, as entry distances are for
+/// tmin >= 0: non-negative floats order as their bit patterns. A negative t only orders differently, which costs
+/// time, not correctness (answers do not depend on the visiting order).
+[[gnu::always_inline]] inline std::uint64_t entry_key(std::uint32_t ref, float t) {
+  return (std::uint64_t{std::bit_cast<std::uint32_t>(t)} << 32) | ref;
+}
+[[gnu::always_inline]] inline StackEntry entry_of(std::uint64_t key) {
+  return {static_cast<std::uint32_t>(key), std::bit_cast<float>(static_cast<std::uint32_t>(key >> 32))};
+}
+/// Puts the larger key first (far to near), without a branch.
+[[gnu::always_inline]] inline void compare_exchange(std::uint64_t& a, std::uint64_t& b) {
+  const std::uint64_t hi = a > b ? a : b, lo = a > b ? b : a;
+  a = hi;
+  b = lo;
 }
 
 /// The lane of `hit` (not empty) with the largest tnear (the lowest such lane on ties). Hit lanes are never NaN
@@ -128,11 +147,17 @@ template <int W, bool AnyHit, bool Robust, bool Careful>
       const int second = first_bit(mask);
       mask = clear_first(mask);
       if (mask == 0) {  // two children: descend into the nearer (any hit: the farther), push the other
-        const bool swap = AnyHit ? tn[second] > tn[first] : tn[second] < tn[first];
-        const int next = swap ? second : first, later = swap ? first : second;
-        stack[sp++] = {node.child[later], tn[later]};
-        single_detail::prefetch_child<W>(nodes, blocks, node.child[later]);
-        cur = node.child[next];
+        // Without a branch (which entry is nearer is a coin toss on incoherent rays): masks select the pair.
+        const float t_a = tn[first], t_b = tn[second];
+        const std::uint32_t c_a = node.child[first], c_b = node.child[second];
+        const bool swap = AnyHit ? t_b > t_a : t_b < t_a;
+        const std::uint32_t m = 0u - static_cast<std::uint32_t>(swap);
+        const std::uint32_t c_next = c_a ^ ((c_a ^ c_b) & m), c_later = c_next ^ c_a ^ c_b;
+        const std::uint32_t ta_bits = std::bit_cast<std::uint32_t>(t_a), tb_bits = std::bit_cast<std::uint32_t>(t_b);
+        const float t_later = std::bit_cast<float>(tb_bits ^ ((ta_bits ^ tb_bits) & m));
+        stack[sp++] = {c_later, t_later};
+        single_detail::prefetch_child<W>(nodes, blocks, c_later);
+        cur = c_next;
         return TracePass::running;
       }
       if constexpr (AnyHit) {
@@ -148,11 +173,48 @@ template <int W, bool AnyHit, bool Robust, bool Careful>
         cur = node.child[far];
         return TracePass::running;
       }
-      StackEntry* base = stack + sp;
-      stack[sp++] = {node.child[first], tn[first]};
-      stack[sp++] = {node.child[second], tn[second]};
+      // Three or more: sort by entry distance, nearest on top. Three and four (nearly all such nodes) by
+      // branch-free compare-exchange networks on packed keys (single_detail::entry_key), more by insertion.
+      const int third = first_bit(mask);
+      mask = clear_first(mask);
+      const std::uint64_t k0 = single_detail::entry_key(node.child[first], tn[first]);
+      const std::uint64_t k1 = single_detail::entry_key(node.child[second], tn[second]);
+      const std::uint64_t k2 = single_detail::entry_key(node.child[third], tn[third]);
       single_detail::prefetch_child<W>(nodes, blocks, node.child[first]);
       single_detail::prefetch_child<W>(nodes, blocks, node.child[second]);
+      single_detail::prefetch_child<W>(nodes, blocks, node.child[third]);
+      if (mask == 0) {
+        std::uint64_t s[3] = {k0, k1, k2};
+        single_detail::compare_exchange(s[0], s[1]);
+        single_detail::compare_exchange(s[1], s[2]);
+        single_detail::compare_exchange(s[0], s[1]);
+        stack[sp++] = single_detail::entry_of(s[0]);
+        stack[sp++] = single_detail::entry_of(s[1]);
+        cur = single_detail::entry_of(s[2]).ref;
+        return TracePass::running;
+      }
+      const int fourth = first_bit(mask);
+      mask = clear_first(mask);
+      const std::uint64_t k3 = single_detail::entry_key(node.child[fourth], tn[fourth]);
+      single_detail::prefetch_child<W>(nodes, blocks, node.child[fourth]);
+      if (mask == 0) {
+        std::uint64_t s[4] = {k0, k1, k2, k3};
+        single_detail::compare_exchange(s[0], s[1]);
+        single_detail::compare_exchange(s[2], s[3]);
+        single_detail::compare_exchange(s[0], s[2]);
+        single_detail::compare_exchange(s[1], s[3]);
+        single_detail::compare_exchange(s[1], s[2]);
+        stack[sp++] = single_detail::entry_of(s[0]);
+        stack[sp++] = single_detail::entry_of(s[1]);
+        stack[sp++] = single_detail::entry_of(s[2]);
+        cur = single_detail::entry_of(s[3]).ref;
+        return TracePass::running;
+      }
+      StackEntry* base = stack + sp;
+      stack[sp++] = single_detail::entry_of(k0);
+      stack[sp++] = single_detail::entry_of(k1);
+      stack[sp++] = single_detail::entry_of(k2);
+      stack[sp++] = single_detail::entry_of(k3);
       for (; mask; mask = clear_first(mask)) {
         const int i = first_bit(mask);
         stack[sp++] = {node.child[i], tn[i]};
