@@ -1,8 +1,8 @@
 // Closest-point cases: meshquery against Embree 3's rtcPointQuery (closest-point-on-triangle callback) and CGAL's
 // AABB_tree closest_point_and_primitive, same points; the targets are for one thread.
 // meshquery runs twice: the batch API (closest_points over the span: Morton order, each query seeded with the
-// previous point's winner) and single-point queries (closest_point per point, in the given order, as the
-// references run); the answers are the same, so both ratios are reported.
+// nearest of the recent points' winners) and single-point queries (closest_point per point, in the given order, as
+// the references run); the answers are the same, so both ratios are reported.
 // Inside/outside cases: the BVH's hierarchical winding number against the exact O(N) sum (the naive scene's), on
 // the first points of the same set, one thread, answers checked point by point.
 #include <map>

@@ -168,7 +168,7 @@ TEST_CASE_TEMPLATE("closest_point: batch equals single queries", T, Width<4>, Wi
   }
 }
 
-// The batch query visits points in Morton order and seeds each query with the previous point's winner: every
+// The batch query visits points in Morton order and seeds each query with the nearest of the recent winners: every
 // answer must still be the naive one, point by point, whatever the order, seed, range or thread count.
 TEST_CASE_TEMPLATE("closest_point: batch (Morton order, seeded) equals naive point by point", T, Width<4>, Width<8>) {
   std::uint64_t seed = 300;
@@ -237,4 +237,13 @@ TEST_CASE_TEMPLATE("closest_point: a deep tree equals naive", T, Width<4>, Width
   CHECK(s.stats().depth >= 10);
   for (Vec3 p : test::random_points(11, 300, test::bounds(m), 1.2f)) check_same(s.closest_point(p), naive.closest_point(p));
   for (float x : {0.5f, 3.0f, 1e3f, 1e5f, 1e7f}) check_same(s.closest_point({x, 1.0f, 2.0f}), naive.closest_point({x, 1.0f, 2.0f}));
+  // The batch too: its seeds (the nearest of the recent winners) may lie far down the x axis from the next point.
+  std::vector<Vec3> pts = test::random_points(12, 300, test::bounds(m), 1.2f);
+  for (float x : {0.5f, 3.0f, 1e3f, 1e5f, 1e7f}) pts.push_back({x, 1.0f, 2.0f});
+  std::vector<ClosestPoint> out(pts.size());
+  s.closest_points(pts, out, inf, QueryOptions{.threads = 1});
+  for (std::size_t i = 0; i < pts.size(); ++i) {
+    CAPTURE(i);
+    check_same(out[i], naive.closest_point(pts[i]));
+  }
 }

@@ -8,8 +8,8 @@
 // (Deferring the reference until after the traversal, shrinking the radius with SIMD distances alone, was tried:
 // 4% fewer instructions on armadillo, not worth the extra assumption that the SIMD distance never underestimates.
 // Most reference calls are ties anyway: the ~6 triangles around a closest vertex all have to be decided.)
-// The batch query visits its points in Morton order and starts each query with the previous point's winning
-// triangle as its first candidate (see closest_points below).
+// The batch query visits its points in Morton order and starts each query with the nearest of the recent points'
+// winning triangles as its first candidate (see closest_points below).
 #include <algorithm>
 #include <cassert>
 #include <cmath>
@@ -132,6 +132,51 @@ ClosestPoint closest_eager(const BvhArrays<W>& a, Vec3 p, float max_dist, float 
   return best.result(max_dist);
 }
 
+/// The winning lanes of a batch's last W queries (in Morton order, distinct prims), copied into one block, so that
+/// one SIMD test over their bounding boxes picks the nearest as the next query's seed: better than the previous
+/// point's winner alone, since a Morton curve's neighbours are not always its predecessor (callgrind, 8192 uniform
+/// points, batch instructions per query: armadillo -3.0%, overlap -3.8%, armadillo_s2 -6.2%, sphere20k +0.1%;
+/// picking by the SIMD triangle distance instead of the boxes chose better seeds but cost more: -1.4 / -2.1 / -5.5 /
+/// +1.7%). Only a seed: any lane gives the same answers (see closest_eager).
+template <int W>
+class SeedRing {
+ public:
+  SeedRing() {
+    for (int i = 0; i < W; ++i) held_.prim[i] = invalid_prim;  // padding lanes; their vertices (0) stay finite
+  }
+
+  /// Remembers a query's winner (none: block null), replacing the oldest one held.
+  void add(LaneRef<W> w) {
+    if (w.block == nullptr) return;
+    const TriangleBlock<W>& b = *w.block;
+    const int j = w.lane;
+    for (int i = 0; i < W; ++i)
+      if (held_.prim[i] == b.prim[j]) return;  // held already
+    const int i = next_;
+    next_ = (next_ + 1) % W;
+    held_.v0_x[i] = b.v0_x[j], held_.v0_y[i] = b.v0_y[j], held_.v0_z[i] = b.v0_z[j];
+    held_.v1_x[i] = b.v1_x[j], held_.v1_y[i] = b.v1_y[j], held_.v1_z[i] = b.v1_z[j];
+    held_.v2_x[i] = b.v2_x[j], held_.v2_y[i] = b.v2_y[j], held_.v2_z[i] = b.v2_z[j];
+    held_.prim[i] = b.prim[j];
+    lanes_[i] = w;
+  }
+
+  /// The held lane whose triangle's bounding box is nearest to p (none while nothing is held).
+  LaneRef<W> nearest(Vec3 p) const {
+    const simd::vint<W> prims = simd::load_int<W>(held_.prim);
+    const std::uint32_t real = ~simd::movemask<W>(simd::as_fmask<W>(prims == simd::vint<W>(-1))) & ((1u << W) - 1u);
+    if (real == 0) return {};
+    alignas(64) float d2[W];
+    simd::store<W>(d2, point_triangle_box_distance2<W>(held_, p));
+    return lanes_[nearest_lane<W>(d2, real)];
+  }
+
+ private:
+  TriangleBlock<W> held_{};
+  LaneRef<W> lanes_[W];
+  int next_ = 0;
+};
+
 /// 30-bit Morton code of p (10 bits per axis) in the box lo + [0, 1 / inv_extent] (in double: no overflow for
 /// any finite input; points outside the box, or NaN offsets of a degenerate box, clamp).
 inline std::uint32_t morton_code(Vec3 p, const DVec3& lo, const DVec3& inv_extent) {
@@ -176,9 +221,9 @@ ClosestPoint BvhScene<W>::closest_point(Vec3 p, float max_dist) const {
   return closest_eager(arrays_, p, max_dist, closest_slack(arrays_.nodes[0], p), LaneRef<W>{}, winner);
 }
 
-// Spatially coherent batch: consecutive points along a Morton curve are close, so the previous point's winning
-// triangle is near the current answer (a tight first bound: fewer blocks and reference calls) and the nodes and
-// blocks it touches are still in cache. The answers are the single query's, bitwise (see closest_eager).
+// Spatially coherent batch: consecutive points along a Morton curve are close, so the recent points' winning
+// triangles are near the current answer (a tight first bound from the nearest of them, SeedRing: fewer blocks and
+// reference calls) and the nodes and blocks they touched are still in cache. The answers are the single query's, bitwise (see closest_eager).
 template <int W>
 void BvhScene<W>::closest_points(std::span<const Vec3> points, std::span<ClosestPoint> out, float max_dist,
                                  const QueryOptions& options) const {
@@ -188,10 +233,12 @@ void BvhScene<W>::closest_points(std::span<const Vec3> points, std::span<Closest
   with_threads(options.threads, [&] {
     const std::vector<std::uint32_t> order = morton_order(points);
     parallel_for(order.size(), 256, [&](std::size_t begin, std::size_t end) {
-      LaneRef<W> seed;
+      SeedRing<W> recent;
       for (std::size_t k = begin; k < end; ++k) {
         const Vec3 p = points[order[k]];
-        out[order[k]] = closest_eager(arrays_, p, max_dist, closest_slack(arrays_.nodes[0], p), seed, seed);
+        LaneRef<W> winner;
+        out[order[k]] = closest_eager(arrays_, p, max_dist, closest_slack(arrays_.nodes[0], p), recent.nearest(p), winner);
+        recent.add(winner);
       }
     });
   });
