@@ -159,8 +159,11 @@ TEST_CASE_TEMPLATE("closest_point: degenerate triangles, ties and bad input", T,
 TEST_CASE_TEMPLATE("closest_point: batch equals single queries", T, Width<4>, Width<8>) {
   const Mesh m = test::random_soup(77, 3000);
   const Scene s = build_bvh(m, T::value);
-  std::vector<Vec3> pts = test::random_points(78, 2000, test::bounds(m));
+  // More than 4096 points: the Morton order is then built from parallel chunks and two sorted halves.
+  std::vector<Vec3> pts = test::random_points(78, 5000, test::bounds(m));
   pts[5] = {std::numeric_limits<float>::quiet_NaN(), 0, 0};
+  pts[2600] = {0, -std::numeric_limits<float>::infinity(), 0};
+  pts[4999] = {0, 0, std::numeric_limits<float>::quiet_NaN()};
   for (int threads : {1, 2}) {
     std::vector<ClosestPoint> out(pts.size());
     s.closest_points(pts, out, 0.2f, QueryOptions{.threads = threads});

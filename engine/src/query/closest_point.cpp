@@ -191,23 +191,48 @@ inline std::uint32_t morton_code(Vec3 p, const DVec3& lo, const DVec3& inv_exten
          spread((p.z - lo.z) * inv_extent.z) << 2;
 }
 
-/// Indices of the finite points, sorted along a Morton curve over their bounding box (ties by index).
+/// Indices of the finite points, sorted along a Morton curve over their bounding box (ties by index). Run on the
+/// caller's threads (inside with_threads): it was the serial 2.6% of a 2-thread batch of 8192 points (sphere20k,
+/// callgrind). Every step is exact or per point (box min/max, codes) and the keys are unique, so the order is the
+/// same for any thread count or chunking.
 std::vector<std::uint32_t> morton_order(std::span<const Vec3> points) {
+  constexpr std::size_t grain = 2048;
+  const std::size_t n = points.size();
+  // Box of the finite points, from per-chunk boxes (empty ones skipped: growing by an empty box would poison it).
+  const std::size_t chunks = (n + grain - 1) / grain;
+  std::vector<Aabb> part(chunks);
+  parallel_for(chunks, 1, [&](std::size_t begin, std::size_t end) {
+    for (std::size_t c = begin; c < end; ++c)
+      for (std::size_t i = c * grain; i < std::min(n, (c + 1) * grain); ++i)
+        if (is_finite(points[i])) part[c].grow(points[i]);
+  });
   Aabb box;
-  for (Vec3 p : points)
-    if (is_finite(p)) box.grow(p);
-  std::vector<std::uint64_t> keys;
-  keys.reserve(points.size());
-  if (!box.is_empty()) {
-    const DVec3 lo(box.lo), hi(box.hi);
-    auto inv = [](double extent) { return extent > 0.0 ? 1.0 / extent : 0.0; };  // a flat box: one code per axis
-    const DVec3 inv_extent{inv(hi.x - lo.x), inv(hi.y - lo.y), inv(hi.z - lo.z)};
-    for (std::size_t i = 0; i < points.size(); ++i)
-      if (is_finite(points[i])) keys.push_back(std::uint64_t(morton_code(points[i], lo, inv_extent)) << 32 | i);
+  for (const Aabb& b : part)
+    if (!b.is_empty()) box.grow(b);
+  if (box.is_empty()) return {};
+  // Key: code in the high half, index in the low half; non-finite points get a code above every Morton code, so
+  // they sort last and are dropped.
+  constexpr std::uint64_t no_code = 0xFFFFFFFFull << 32;
+  const DVec3 lo(box.lo), hi(box.hi);
+  auto inv = [](double extent) { return extent > 0.0 ? 1.0 / extent : 0.0; };  // a flat box: one code per axis
+  const DVec3 inv_extent{inv(hi.x - lo.x), inv(hi.y - lo.y), inv(hi.z - lo.z)};
+  std::vector<std::uint64_t> keys(n);
+  parallel_for(n, grain, [&](std::size_t begin, std::size_t end) {
+    for (std::size_t i = begin; i < end; ++i)
+      keys[i] = (is_finite(points[i]) ? std::uint64_t(morton_code(points[i], lo, inv_extent)) << 32 : no_code) | i;
+  });
+  if (n >= 2 * grain) {  // two halves sorted in parallel, then merged
+    const auto mid = keys.begin() + std::ptrdiff_t(n / 2);
+    parallel_invoke([&] { std::sort(keys.begin(), mid); }, [&] { std::sort(mid, keys.end()); });
+    std::inplace_merge(keys.begin(), mid, keys.end());
+  } else {
+    std::sort(keys.begin(), keys.end());
   }
-  std::sort(keys.begin(), keys.end());
-  std::vector<std::uint32_t> order(keys.size());
-  for (std::size_t k = 0; k < keys.size(); ++k) order[k] = std::uint32_t(keys[k]);
+  const std::size_t finite = std::size_t(std::lower_bound(keys.begin(), keys.end(), no_code) - keys.begin());
+  std::vector<std::uint32_t> order(finite);
+  parallel_for(finite, grain, [&](std::size_t begin, std::size_t end) {
+    for (std::size_t k = begin; k < end; ++k) order[k] = std::uint32_t(keys[k]);
+  });
   return order;
 }
 
