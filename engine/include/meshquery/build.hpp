@@ -25,7 +25,7 @@ struct BuildOptions {
   Structure structure = Structure::bvh;
   int width = 8;              ///< BVH node width and leaf triangle-block width: 4 or 8
   int max_leaf_size = 16;     ///< most triangles in one leaf, 1..64 (the KD-tree may exceed it only when splitting cannot help)
-  int bins = 16;              ///< SAH buckets per axis, 2..32
+  int bins = 16;              ///< SAH buckets per axis, 2..32 (ranges of 16K+ triangles bin a fixed 8K..16K sample)
   int threads = 0;            ///< 0: all hardware threads; the tree is bitwise identical for any count
   float traversal_cost = 1.0f;     ///< SAH cost of visiting a node, relative to...
   float intersection_cost = 1.0f;  ///< ...the cost of intersecting up to 8 triangles of a leaf (any width)

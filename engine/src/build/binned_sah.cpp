@@ -30,12 +30,12 @@ void BinnedSah::split(const BuildRange& r, BuildRange& left, BuildRange& right) 
   left = BuildRange{};
   right = BuildRange{};
   std::size_t mid;
-  if (r.split.kind == Split::sah && r.split.exact_boxes) {
-    mid = partition(r, left.cbox, right.cbox);
-    left.box = r.split.left;
-    right.box = r.split.right;
-  } else if (r.split.kind == Split::sah) {
-    mid = partition(r, left.cbox, right.cbox, &left.box, &right.box);
+  if (r.split.kind == Split::sah) {
+    // A plan from every reference already has the children's exact boxes; a sampled plan's boxes are the
+    // sample's, so the partition computes them from every reference.
+    const bool exact = r.split.exact_boxes;
+    mid = partition(r, left.cbox, right.cbox, exact ? nullptr : &left.box, exact ? nullptr : &right.box);
+    if (exact) left.box = r.split.left, right.box = r.split.right;
   } else {
     mid = median_split(r);
     bounds(r.begin, mid, left.box, left.cbox);

@@ -15,12 +15,14 @@ namespace mq::detail {
 /// never hits and never enlarges a box (the same rule as Mesh::is_finite_triangle and the naive baseline). Every
 /// finite coordinate, up to +-FLT_MAX, is built correctly: centroids are halved before adding, and extents and
 /// areas that could overflow float are computed in double.
-/// Branch-free (nine comparisons combined with `&`; NaN compares false): the builder tests every triangle.
+/// Branch-free (nine comparisons counted, not short-circuited; NaN compares false): the builder tests every
+/// triangle.
 inline bool is_buildable(const Triangle& t) {
   const float m = max_coordinate;
-  return (std::fabs(t.v0.x) <= m) & (std::fabs(t.v0.y) <= m) & (std::fabs(t.v0.z) <= m) & (std::fabs(t.v1.x) <= m) &
-         (std::fabs(t.v1.y) <= m) & (std::fabs(t.v1.z) <= m) & (std::fabs(t.v2.x) <= m) & (std::fabs(t.v2.y) <= m) &
-         (std::fabs(t.v2.z) <= m);
+  const float c[9] = {t.v0.x, t.v0.y, t.v0.z, t.v1.x, t.v1.y, t.v1.z, t.v2.x, t.v2.y, t.v2.z};
+  unsigned finite = 0;
+  for (float x : c) finite += unsigned(std::fabs(x) <= m);
+  return finite == 9;
 }
 
 /// A triangle's box with its id stored in the bits of lo[3] (Embree's PrimRef trick: one array to partition).
