@@ -32,13 +32,15 @@ BenchConfig& config() {
   return c;
 }
 
-void add_case(const std::string& name, std::function<void(benchmark::State&)> fn) {
+void add_case(const std::string& name, std::function<void(benchmark::State&)> fn, int repetitions) {
   auto* b = benchmark::RegisterBenchmark(name.c_str(), [fn](benchmark::State& s) { fn(s); });
   b->UseRealTime()->Unit(benchmark::kMillisecond);
-  if (config().quick)
+  if (config().quick) {
     b->Iterations(2);
-  else
+  } else {
     b->MinTime(config().min_time);
+    if (repetitions > 1) b->Repetitions(repetitions);
+  }
 }
 
 void add_ratio(const std::string& label, const std::string& mq_case, const std::string& ref_case, double target) {

@@ -20,7 +20,9 @@ struct BenchConfig {
 BenchConfig& config();
 
 /// Registers a case timed in wall-clock time (all cases may be multi-threaded). Quick mode: 2 iterations.
-void add_case(const std::string& name, std::function<void(benchmark::State&)> fn);
+/// `repetitions` > 1 (full mode only) runs the case that many times and reports the fastest run (see RatioReporter):
+/// for cases whose single run is short or whose time drifts with the host (builds), on both sides of a ratio.
+void add_case(const std::string& name, std::function<void(benchmark::State&)> fn, int repetitions = 1);
 
 /// Declares a ratio to print: speedup = time(reference) / time(meshquery) for the same work (> 1: meshquery is
 /// faster). `target` is the goal (0: none). Both names are add_case names; pairs where either side did

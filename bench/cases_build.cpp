@@ -14,6 +14,11 @@
 namespace mqb {
 namespace {
 
+/// Every build case (meshquery's and the references') runs this many times; the tables take the fastest. A
+/// build is one short call whose time follows the host's speed of the moment (this VM's speed changes from run
+/// to run by up to ~1.4x), and the 13M-triangle cases run a single iteration.
+constexpr int build_repetitions = 3;
+
 // Mtris/s, bytes per triangle of the structure, and the peak resident memory the build added (MiB) over the
 // mesh and everything else already loaded.
 void tris_counter(benchmark::State& st, std::size_t tris, double bytes, const PeakMemory& peak) {
@@ -97,7 +102,7 @@ std::string add_mq_build(const std::string& scene, mq::Structure structure, int 
     if (big && structure == mq::Structure::bvh && !memory_already_recorded(name))
       check_memory_target(name, scene, width, threads, mesh.triangle_count(),
                           static_cast<double>(built->stats().bytes), peak);
-  });
+  }, build_repetitions);
   return name;
 }
 
@@ -117,7 +122,7 @@ std::string add_embree_build(const std::string& scene, EmbreeQuality quality, in
       built = std::make_unique<EmbreeRef>(mesh, quality, false, threads);
     }
     tris_counter(st, mesh.triangle_count(), static_cast<double>(built->bytes()), peak);
-  });
+  }, build_repetitions);
   return name;
 }
 #endif
