@@ -81,11 +81,23 @@ std::vector<PrimRef> refs_of(const Mesh& mesh, BuildBox& box, BuildBox& cbox) {
   return {p.refs.begin(), p.refs.end()};
 }
 
+/// The triangles of a, then those of b (ids in that order).
+Mesh joined(const Mesh& a, const Mesh& b) {
+  std::vector<Vec3> p(a.positions().begin(), a.positions().end());
+  p.insert(p.end(), b.positions().begin(), b.positions().end());
+  std::vector<std::uint32_t> idx(a.indices().begin(), a.indices().end());
+  for (std::uint32_t i : b.indices()) idx.push_back(i + static_cast<std::uint32_t>(a.vertex_count()));
+  return Mesh::from_indexed(p, idx);
+}
+
 std::vector<Mesh> sah_meshes() {
   std::vector<Mesh> m;
   for (std::size_t n : {2, 7, 63, 64, 65, 200, 1000, 5000}) m.push_back(test::random_soup(n * 31 + 1, n));
   m.push_back(test::random_soup(5, 20000));  // >= sampled_bin_threshold: planned from a sample
   m.push_back(test::random_soup(9, 70000, 1.0f, {}, 0.02f));  // >= 65536: the parallel bin / classify paths
+  // A far cluster first: the root puts it on the right, so every right-goer sits in the first front chunks and
+  // pairs with left-goers at the very back (the chunked swap's partners start mid-chunk, far from their own).
+  m.push_back(joined(test::random_soup(12, 700, 1.0f, {40.0f, 0, 0}), test::random_soup(11, 9000)));
   m.push_back(test::duplicates(300));
   m.push_back(test::slivers(4, 2000));
   m.push_back(test::subdivide(test::grid(3, 3, 1e-3f, {1e5f, 0, 0}), 3));  // coplanar, offset

@@ -115,28 +115,73 @@ std::size_t BinnedSah::partition(const BuildRange& r, BuildBox& lcbox, BuildBox&
     simd::store<4>(rbox->lo, all.blo_r), simd::store<4>(rbox->hi, all.bhi_r);
   }
 
-  // Pass 2: right-goers in [0, mid) pair with left-goers in [mid, n), scanned inwards from both ends.
+  // Pass 2: right-goers in [0, mid) pair with left-goers in [mid, n), scanned inwards from both ends: the k-th
+  // right-goer from the front swaps with the k-th left-goer from the back.
   const std::size_t mid = n - all.right;
   auto below = [](std::size_t k) { return k >= 64 ? ~std::uint64_t{0} : (std::uint64_t{1} << k) - 1; };
-  std::size_t wi = 0, wj = words - 1;
-  std::uint64_t mi = bits[0] & below(mid);                                   // right-goers before mid
-  std::uint64_t mj = ~bits[wj] & below(n - wj * 64) & ~below(mid > wj * 64 ? mid - wj * 64 : 0);  // left-goers after
-  for (;;) {
-    while (mi == 0 && (wi + 1) * 64 < mid) {
-      ++wi;
-      mi = bits[wi] & below(mid - wi * 64);
-    }
-    if (mi == 0) break;  // no right-goer left before mid: then no left-goer is left after it either
-    while (mj == 0) {
-      --wj;
-      mj = ~bits[wj] & ~below(mid > wj * 64 ? mid - wj * 64 : 0);
-    }
-    const std::size_t i = wi * 64 + std::size_t(__builtin_ctzll(mi));
-    const int jb = 63 - __builtin_clzll(mj);
-    std::swap(refs[i], refs[wj * 64 + std::size_t(jb)]);
-    mi &= mi - 1;
-    mj &= ~(std::uint64_t{1} << jb);
+  // Word w's right-goers before mid, and its left-goers from mid on.
+  auto right_goers = [&](std::size_t w) { return w * 64 < mid ? bits[w] & below(mid - w * 64) : std::uint64_t{0}; };
+  auto left_goers = [&](std::size_t w) {
+    return ~bits[w] & below(n - w * 64) & ~below(mid > w * 64 ? mid - w * 64 : 0);
+  };
+  // Swaps the right-goers of words [wi, wi_end) (ascending) with the left-goers from word wj down, starting after
+  // the `skip` highest left-goers of word wj.
+  auto swap_pairs = [&](std::size_t wi, std::size_t wi_end, std::size_t wj, std::size_t skip) {
+    std::uint64_t mj = left_goers(wj);
+    for (; skip > 0; --skip) mj &= ~(std::uint64_t{1} << (63 - __builtin_clzll(mj)));
+    for (; wi < wi_end; ++wi)
+      for (std::uint64_t mi = right_goers(wi); mi != 0; mi &= mi - 1) {
+        while (mj == 0) mj = left_goers(--wj);
+        const int jb = 63 - __builtin_clzll(mj);
+        std::swap(refs[wi * 64 + std::size_t(__builtin_ctzll(mi))], refs[wj * 64 + std::size_t(jb)]);
+        mj &= ~(std::uint64_t{1} << jb);
+      }
+  };
+  const std::size_t left_words = (mid + 63) / 64;
+  if (all.right == 0 || mid == 0) return r.begin + mid;
+  if (n < parallel_bin_threshold) {
+    swap_pairs(0, left_words, words - 1, 0);
+    return r.begin + mid;
   }
+  // Big ranges: chunks of the front words in parallel. Chunk c's right-goers have pair ranks from first[c] on;
+  // its partners start at the left-goer of that rank from the back, found from per-chunk counts of the back
+  // words. The pairs, hence the result, are exactly the sequential scan's.
+  const std::size_t chunk_words = bin_chunk(n) / 64;
+  const std::size_t front_chunks = (left_words + chunk_words - 1) / chunk_words;
+  const std::size_t all_chunks = (words + chunk_words - 1) / chunk_words;
+  std::vector<std::size_t> first(front_chunks + 1, 0), back(all_chunks + 1, 0);
+  for (std::size_t c = 0; c < front_chunks; ++c) {
+    std::size_t k = 0;
+    for (std::size_t w = c * chunk_words, e = std::min(left_words, w + chunk_words); w < e; ++w)
+      k += std::size_t(__builtin_popcountll(right_goers(w)));
+    first[c + 1] = first[c] + k;
+  }
+  // back[d]: left-goers in chunks d, d + 1, ..., so chunk d holds the pair ranks [back[d + 1], back[d]),
+  // counted from its highest word down.
+  for (std::size_t d = all_chunks; d-- > 0;) {
+    std::size_t k = 0;
+    for (std::size_t w = d * chunk_words, e = std::min(words, w + chunk_words); w < e; ++w)
+      k += std::size_t(__builtin_popcountll(left_goers(w)));
+    back[d] = back[d + 1] + k;
+  }
+  parallel_for(front_chunks, 1, [&](std::size_t cb, std::size_t ce) {
+    for (std::size_t c = cb; c < ce; ++c) {
+      if (first[c + 1] == first[c]) continue;
+      const std::size_t rank = first[c];
+      // The back chunk holding rank `rank`: the lowest d whose chunks from d up hold more than `rank` left-goers.
+      std::size_t d = all_chunks - 1;
+      while (back[d] <= rank) --d;
+      std::size_t skip = rank - back[d + 1];
+      std::size_t wj = std::min(words, (d + 1) * chunk_words) - 1;
+      for (;;) {
+        const std::size_t k = std::size_t(__builtin_popcountll(left_goers(wj)));
+        if (skip < k) break;
+        skip -= k;
+        --wj;
+      }
+      swap_pairs(c * chunk_words, std::min(left_words, (c + 1) * chunk_words), wj, skip);
+    }
+  });
   return r.begin + mid;
 }
 
