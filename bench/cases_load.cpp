@@ -27,6 +27,10 @@ namespace mqb {
 #if MQB_HAVE_IO
 namespace {
 
+/// Repetitions of every load case in full mode (the fastest is used), as many as the build cases the loads are
+/// compared with get (bench/cases_build.cpp), so neither side of a load/build ratio gets more chances.
+constexpr int load_repetitions = 3;
+
 // Writes the scene's BVH8 tree file once per run into the data directory; "" when meshquery cannot build it yet.
 std::string tree_file(const std::string& scene, std::string& error) {
   static std::set<std::string> written;
@@ -95,7 +99,7 @@ std::string add_load_case(const std::string& scene, mq::LoadMode mode, mq::Valid
       loaded = mq::load_scene(path, options);
     }
     st.counters["MiB"] = static_cast<double>(std::filesystem::file_size(path)) / (1024.0 * 1024.0);
-  });
+  }, load_repetitions);
   return name;
 }
 

@@ -66,6 +66,9 @@ isa="$(grep -o -w -E 'avx512f|avx2' /proc/cpuinfo | sort -u | tr '\n' ' ')"
   echo "  the run: $load_during (2 cores: a load above 2 means other processes competed with the bench)"
   echo "- Speedup = reference wall time / meshquery wall time for the same queries on the same thread count in"
   echo "  the same process (> 1: meshquery faster). Targets are the issues' goals."
+  if [ "$mode" = full ]; then
+    echo "- Build and tree-file load times (both sides) are the fastest of 3 repetitions (bench/NOTES.md)."
+  fi
   if [ -n "$reps" ]; then
     echo "- Each time is the fastest of $reps repetitions (per repetition: the mean over its iterations), for meshquery"
     echo "  and the references alike$interleaved."
