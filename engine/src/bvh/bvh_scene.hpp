@@ -17,6 +17,8 @@
 namespace mq::detail {
 
 struct WindingMoments;  // query/winding_number_moments.hpp
+template <int W>
+struct ClosestFrames;  // query/closest_frames.hpp
 
 template <int W>
 struct BvhArrays {
@@ -57,6 +59,9 @@ class BvhScene final : public SceneImpl {
   bool contains(Vec3 p) const override;
   /// Per-slot far-field moments for contains(), computed on first use (thread-safe; also for loaded trees).
   const WindingMoments& winding_moments() const;
+  /// Oriented bounds of every child slot for closest-point culling (query/closest_frames.hpp), computed on first use
+  /// (thread-safe; also for loaded trees); null when memory ran out then (queries cull on the boxes alone).
+  const ClosestFrames<W>* closest_frames() const;
 
   /// Scalar reference traversal (plain C++, no SIMD): the oracle the SIMD kernels are tested against.
   Hit intersect_reference(const Ray& ray) const;
@@ -66,6 +71,8 @@ class BvhScene final : public SceneImpl {
   BvhArrays<W> arrays_;
   mutable std::once_flag moments_once_;
   mutable std::shared_ptr<const WindingMoments> moments_;
+  mutable std::once_flag frames_once_;
+  mutable std::shared_ptr<const ClosestFrames<W>> frames_;
 };
 
 

@@ -8,6 +8,8 @@
 // (Deferring the reference until after the traversal, shrinking the radius with SIMD distances alone, was tried:
 // 4% fewer instructions on armadillo, not worth the extra assumption that the SIMD distance never underestimates.
 // Most reference calls are ties anyway: the ~6 triangles around a closest vertex all have to be decided.)
+// Children are culled on the larger of their box distance and their oriented-box distance (query/closest_frames.hpp,
+// computed on the first query of a scene).
 // The batch query visits its points in Morton order and starts each query with the nearest of the recent points'
 // winning triangles as its first candidate (see closest_points below).
 #include <algorithm>
@@ -42,6 +44,12 @@ template <int W>
   const V d = simd::max<W>(point_triangle_distance2<W>(blk, p), box);
   simd::store<W>(d2, d);
   return ~simd::movemask<W>(d > V(bound2)) & real;
+}
+
+/// The frames' array for traverse_nearest (null: none).
+template <int W>
+const ChildFrames<W>* frames_data(const ClosestFrames<W>* f) {
+  return f != nullptr && !f->frames.empty() ? f->frames.data() : nullptr;
 }
 
 /// The lane of `bits` (not empty) with the smallest d2 (the first such; the first lane of bits when NaNs hide it).
@@ -99,8 +107,8 @@ struct Best {
 /// The rule is order-independent and every lane that could beat or tie the seed is still visited, so the answer
 /// is the same with any seed or none. Writes the winning lane to `winner` (block null when nothing was found).
 template <int W>
-ClosestPoint closest_eager(const BvhArrays<W>& a, Vec3 p, float max_dist, float slack, LaneRef<W> seed,
-                           LaneRef<W>& winner) {
+ClosestPoint closest_eager(const BvhArrays<W>& a, const ClosestFrames<W>* frames, Vec3 p, float max_dist, float slack,
+                           LaneRef<W> seed, LaneRef<W>& winner) {
   const DVec3 pd(p);
   Best<W> best;
   float bound = max_dist + slack;
@@ -112,7 +120,7 @@ ClosestPoint closest_eager(const BvhArrays<W>& a, Vec3 p, float max_dist, float 
     }
   };
   if (seed.block != nullptr) decide(*seed.block, seed.lane);
-  traverse_nearest<W>(a.nodes, a.blocks, p, bound2, [&](const TriangleBlock<W>& blk) {
+  traverse_nearest<W>(a.nodes, a.blocks, frames_data(frames), p, bound2, [&](const TriangleBlock<W>& blk) {
     alignas(64) float d2[W];
     std::uint32_t bits = candidate_lanes(blk, p, bound2, d2);
     if (bits == 0) return;
@@ -243,7 +251,7 @@ ClosestPoint BvhScene<W>::closest_point(Vec3 p, float max_dist) const {
   // Nothing to find: no finite triangle, a non-finite point, or a NaN / negative range.
   if (arrays_.nodes.empty() || !is_finite(p) || !(max_dist >= 0.0f)) return ClosestPoint{};
   LaneRef<W> winner;
-  return closest_eager(arrays_, p, max_dist, closest_slack(arrays_.nodes[0], p), LaneRef<W>{}, winner);
+  return closest_eager(arrays_, closest_frames(), p, max_dist, closest_slack(arrays_.nodes[0], p), LaneRef<W>{}, winner);
 }
 
 // Spatially coherent batch: consecutive points along a Morton curve are close, so the recent points' winning
@@ -256,13 +264,15 @@ void BvhScene<W>::closest_points(std::span<const Vec3> points, std::span<Closest
     return SceneImpl::closest_points(points, out, max_dist, options);
   std::fill(out.begin(), out.end(), ClosestPoint{});  // non-finite points stay "not found"
   with_threads(options.threads, [&] {
+    const ClosestFrames<W>* frames = closest_frames();  // computed on the first query, on these threads
     const std::vector<std::uint32_t> order = morton_order(points);
     parallel_for(order.size(), 256, [&](std::size_t begin, std::size_t end) {
       SeedRing<W> recent;
       for (std::size_t k = begin; k < end; ++k) {
         const Vec3 p = points[order[k]];
         LaneRef<W> winner;
-        out[order[k]] = closest_eager(arrays_, p, max_dist, closest_slack(arrays_.nodes[0], p), recent.nearest(p), winner);
+        out[order[k]] =
+            closest_eager(arrays_, frames, p, max_dist, closest_slack(arrays_.nodes[0], p), recent.nearest(p), winner);
         recent.add(winner);
       }
     });
@@ -275,7 +285,7 @@ void BvhScene<W>::triangles_within(Vec3 p, float radius, std::vector<std::uint32
   if (nodes.empty() || !is_finite(p) || !(radius >= 0.0f)) return;
   const float bound = radius + closest_slack(nodes[0], p);
   const float bound2 = bound * bound;
-  traverse_nearest<W>(nodes, arrays_.blocks, p, bound2, [&](const TriangleBlock<W>& blk) {
+  traverse_nearest<W>(nodes, arrays_.blocks, frames_data(closest_frames()), p, bound2, [&](const TriangleBlock<W>& blk) {
     alignas(64) float d2[W];
     for (std::uint32_t bits = candidate_lanes(blk, p, bound2, d2); bits != 0; bits = simd::clear_first(bits)) {
       const int i = simd::first_bit(bits);

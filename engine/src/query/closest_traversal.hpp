@@ -16,6 +16,7 @@
 
 #include "bvh/triangle_block.hpp"
 #include "bvh/wide_node.hpp"
+#include "query/closest_frames.hpp"
 #include "query/closest_stack.hpp"
 #include "simd/point_box_distance.hpp"
 #include "simd/point_box_order.hpp"
@@ -57,10 +58,12 @@ inline void prefetch_child(std::span<const WideNode<W>> nodes, std::span<const T
 }
 
 /// Visits, nearest first, every leaf block whose box is within sqrt(bound2) of p; `bound2` may shrink while
-/// `leaf(block)` runs (it is re-read after every call). Precondition: nodes is not empty, p is finite.
+/// `leaf(block)` runs (it is re-read after every call). `frames` (optional: null) are the tree's oriented slot bounds
+/// (query/closest_frames.hpp, frames[n] for nodes[n]): a child is then culled on the larger of its box and frame
+/// distances. Precondition: nodes is not empty, p is finite.
 template <int W, class Leaf>
-void traverse_nearest(std::span<const WideNode<W>> nodes, std::span<const TriangleBlock<W>> blocks, Vec3 p,
-                      const float& bound2, Leaf&& leaf) {
+void traverse_nearest(std::span<const WideNode<W>> nodes, std::span<const TriangleBlock<W>> blocks,
+                      const ChildFrames<W>* frames, Vec3 p, const float& bound2, Leaf&& leaf) {
   using V = simd::vfloat<W>;
   struct Entry {
     float d2;
@@ -76,7 +79,10 @@ void traverse_nearest(std::span<const WideNode<W>> nodes, std::span<const Triang
     } else {
       // All W child boxes in one test; keep the ones within the bound (NaN distances too: never cull on doubt).
       const WideNode<W>& node = nodes[ChildRef::node_index(ref)];
-      const V d2v = point_box_distance2<W>(node, p);
+      V d2v = point_box_distance2<W>(node, p);
+      // The oriented boxes keep out the neighbours whose axis-aligned boxes reach into the ball around a surface
+      // (query/closest_frames.hpp; bvh8 batch, callgrind instructions: armadillo -14%, sphere20k -31%).
+      if (frames != nullptr) d2v = simd::max<W>(d2v, point_frames_distance2<W>(frames[ChildRef::node_index(ref)], p));
       const auto hit = simd::as_fmask<W>(simd::load_int<W>(node.child) != simd::vint<W>(-1)) & !(d2v > V(bound2));
       const std::uint32_t bits = simd::movemask<W>(hit);
       if (bits != 0) {
