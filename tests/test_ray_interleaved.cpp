@@ -54,6 +54,26 @@ std::shared_ptr<const detail::BvhScene<W>> chain(int depth, int inner_lane) {
   return std::make_shared<detail::BvhScene<W>>(Mesh::from_indexed(v, idx), std::move(a));
 }
 
+/// What a batch kernel did with each ray: its hit, and how often it finished the ray itself (`done`) or handed it
+/// to the per-ray kernel (`slow`, answered here by the scene).
+struct KernelRun {
+  std::vector<Hit> got;
+  std::vector<int> done, slow;
+};
+
+/// Runs kernel(on_done, on_slow) over `rays` of `scene`, recording every callback.
+template <class Scene, class Kernel>
+KernelRun run_kernel(const Scene& scene, const std::vector<Ray>& rays, bool any_hit, const Kernel& kernel) {
+  KernelRun r{std::vector<Hit>(rays.size()), std::vector<int>(rays.size(), 0), std::vector<int>(rays.size(), 0)};
+  auto on_done = [&](std::size_t i, const Hit& h) { r.got[i] = h, ++r.done[i]; };
+  auto on_slow = [&](std::size_t i) {
+    ++r.slow[i];
+    r.got[i] = any_hit ? Hit{0, scene.occluded(rays[i]) ? 0u : invalid_prim, 0, 0} : scene.intersect(rays[i]);
+  };
+  kernel(on_done, on_slow);
+  return r;
+}
+
 }  // namespace
 
 TEST_CASE_TEMPLATE("interleaved ray kernel: a tree deeper than the stacks goes to the per-ray kernel", T, Width<4>,
@@ -68,17 +88,12 @@ TEST_CASE_TEMPLATE("interleaved ray kernel: a tree deeper than the stacks goes t
     for (const bool any_hit : {false, true}) {
       CAPTURE(any_hit);
       const auto scene = chain<W>(depth, any_hit ? 0 : W - 1);
-      std::vector<Hit> got(rays.size());
-      std::vector<int> slow(rays.size(), 0), done(rays.size(), 0);
-      auto on_done = [&](std::size_t i, const Hit& h) { got[i] = h, ++done[i]; };
-      auto on_slow = [&](std::size_t i) {
-        ++slow[i];
-        got[i] = any_hit ? Hit{0, scene->occluded(rays[i]) ? 0u : invalid_prim, 0, 0} : scene->intersect(rays[i]);
-      };
-      if (any_hit)
-        detail::trace_interleaved<W, true, 3>(scene->arrays(), rays.data(), 0, rays.size(), on_done, on_slow);
-      else
-        detail::trace_interleaved<W, false, 3>(scene->arrays(), rays.data(), 0, rays.size(), on_done, on_slow);
+      const auto [got, done, slow] = run_kernel(*scene, rays, any_hit, [&](auto& on_done, auto& on_slow) {
+        if (any_hit)
+          detail::trace_interleaved<W, true, 3>(scene->arrays(), rays.data(), 0, rays.size(), on_done, on_slow);
+        else
+          detail::trace_interleaved<W, false, 3>(scene->arrays(), rays.data(), 0, rays.size(), on_done, on_slow);
+      });
       for (std::size_t i = 0; i < rays.size(); ++i) {
         CAPTURE(i);
         CHECK(done[i] + slow[i] == 1);
@@ -109,17 +124,12 @@ TEST_CASE_TEMPLATE("one-at-a-time ray batch kernel: deep trees and robust-form r
     for (const bool any_hit : {false, true}) {
       CAPTURE(any_hit);
       const auto scene = chain<W>(depth, any_hit ? 0 : W - 1);
-      std::vector<Hit> got(rays.size());
-      std::vector<int> slow(rays.size(), 0), done(rays.size(), 0);
-      auto on_done = [&](std::size_t i, const Hit& h) { got[i] = h, ++done[i]; };
-      auto on_slow = [&](std::size_t i) {
-        ++slow[i];
-        got[i] = any_hit ? Hit{0, scene->occluded(rays[i]) ? 0u : invalid_prim, 0, 0} : scene->intersect(rays[i]);
-      };
-      if (any_hit)
-        detail::trace_batch1<W, true>(scene->arrays(), rays.data(), 0, rays.size(), on_done, on_slow);
-      else
-        detail::trace_batch1<W, false>(scene->arrays(), rays.data(), 0, rays.size(), on_done, on_slow);
+      const auto [got, done, slow] = run_kernel(*scene, rays, any_hit, [&](auto& on_done, auto& on_slow) {
+        if (any_hit)
+          detail::trace_batch1<W, true>(scene->arrays(), rays.data(), 0, rays.size(), on_done, on_slow);
+        else
+          detail::trace_batch1<W, false>(scene->arrays(), rays.data(), 0, rays.size(), on_done, on_slow);
+      });
       for (std::size_t i = 0; i < rays.size(); ++i) {
         CAPTURE(i);
         CHECK(done[i] + slow[i] == 1);

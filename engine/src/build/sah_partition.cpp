@@ -168,7 +168,7 @@ std::size_t BinnedSah::partition(const BuildRange& r, BuildBox& lcbox, BuildBox&
     for (std::size_t c = cb; c < ce; ++c) {
       if (first[c + 1] == first[c]) continue;
       const std::size_t rank = first[c];
-      // The back chunk holding rank `rank`: the lowest d whose chunks from d up hold more than `rank` left-goers.
+      // The back chunk holding rank `rank`: the highest d whose chunks from d up hold more than `rank` left-goers.
       std::size_t d = all_chunks - 1;
       while (back[d] <= rank) --d;
       std::size_t skip = rank - back[d + 1];
