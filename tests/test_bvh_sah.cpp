@@ -36,14 +36,24 @@ RefBins reference_bins(const std::vector<PrimRef>& refs, const Binner& binner) {
 }
 
 /// The sweep written the plain way: every plane with references on both sides, cost in double from areas in float
-/// (or double), strict improvement (ties keep the earlier axis and plane).
+/// (or double), or all in float (FloatCosts), strict improvement (ties keep the earlier axis and plane).
 template <class T>
 bool reference_sweep(const RefBins& b, const Binner& binner, double ci, int bw, double& best_cost, int& axis, int& bin,
                      BuildBox& left, BuildBox& right) {
   auto blocks = [bw](std::uint32_t n) { return double((n + bw - 1) / bw); };
   auto area = [](const BuildBox& x) -> double {
-    if constexpr (std::is_same_v<T, float>) return x.half_area_float();
-    else return x.half_area();
+    if constexpr (std::is_same_v<T, double>) return x.half_area();
+    else return x.half_area_float();
+  };
+  auto cost_of = [&](const BuildBox& l, std::uint32_t nl, const BuildBox& r, std::uint32_t nr) -> double {
+    if constexpr (std::is_same_v<T, FloatCosts>) {
+      const float al = l.half_area_float(), ar = r.half_area_float();
+      const float bl = float((nl + bw - 1) / bw), br = float((nr + bw - 1) / bw);
+      const float sum = al * bl + ar * br;  // -ffp-contract=off: rounded after every operation, like the kernel
+      return double(float(ci) * sum);
+    } else {
+      return ci * (area(l) * blocks(nl) + area(r) * blocks(nr));
+    }
   };
   bool found = false;
   for (int a = 0; a < 3; ++a) {
@@ -58,7 +68,7 @@ bool reference_sweep(const RefBins& b, const Binner& binner, double ci, int bw, 
         (q <= k ? nl : nr) += b.count[a][q];
       }
       if (nl == 0 || nr == 0) continue;
-      const double cost = ci * (area(l) * blocks(nl) + area(r) * blocks(nr));
+      const double cost = cost_of(l, nl, r, nr);
       if (cost < best_cost) {
         best_cost = cost, axis = a, bin = k, left = l, right = r;
         found = true;
@@ -160,6 +170,17 @@ TEST_CASE("binned sah: buckets and sweep equal the scalar reference") {
         CHECK(got_d == want_d);
         CHECK(split.axis == axis);
         CHECK(split.bin == bin);
+        // Float costs (the build's common path, see float_costs_fit), eight planes per vector.
+        REQUIRE(float_costs_fit(box, refs.size(), 3.0));
+        double got_f = std::numeric_limits<double>::infinity(), want_f = got_f;
+        const bool got_ffound = sweep<FloatCosts>(got, splittable, bins, 3.0, shift, got_f, split, l, r);
+        const bool want_ffound = reference_sweep<FloatCosts>(want, binner, 3.0, bw, want_f, axis, bin, wl, wr);
+        REQUIRE(got_ffound == want_ffound);
+        CHECK(got_f == want_f);
+        CHECK(split.axis == axis);
+        CHECK(split.bin == bin);
+        CHECK(same_xyz(from_neg_box(l), wl));
+        CHECK(same_xyz(from_neg_box(r), wr));
       }
   }
 }

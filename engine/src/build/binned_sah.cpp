@@ -84,14 +84,17 @@ double BinnedSah::sweep_bins(const BuildRange& r, const Binner& binner, std::siz
     bin_refs(first, n, stride, binner, bins);
   }
   // Areas in float when the box is small enough (the common case), else in double: either way without overflow.
+  // Costs in float too (eight planes at a time) when neither they nor the block counts can lose that way.
   const bool float_areas = std::max({r.box.extent(0), r.box.extent(1), r.box.extent(2)}) <=
                            BuildBox::max_float_area_extent;
   const bool splittable[3] = {binner.scale[0] != 0.0f, binner.scale[1] != 0.0f, binner.scale[2] != 0.0f};
   alignas(32) float left[8], right[8];
+  const double ci = p_.intersection_cost;
   const bool found =
-      float_areas
-          ? sweep<float>(bins, splittable, nb, p_.intersection_cost, block_shift_, best_cost, best, left, right)
-          : sweep<double>(bins, splittable, nb, p_.intersection_cost, block_shift_, best_cost, best, left, right);
+      !float_areas ? sweep<double>(bins, splittable, nb, ci, block_shift_, best_cost, best, left, right)
+      : float_costs_fit(r.box, r.size(), ci)
+          ? sweep<FloatCosts>(bins, splittable, nb, ci, block_shift_, best_cost, best, left, right)
+          : sweep<float>(bins, splittable, nb, ci, block_shift_, best_cost, best, left, right);
   if (found) {
     best.exact_boxes = stride == 1;
     best.left = from_neg_box(left);

@@ -30,12 +30,12 @@ void bin_range(const PrimRef* refs, std::size_t count, std::size_t stride, const
     // (lo, -hi) by flipping sign bits: no arithmetic, so the id bits in lane 3 (often denormal floats) are inert.
     const V8 lo_neg_hi = simd::as_float<8>(simd::as_int<8>(simd::load<8>(ref.box.lo)) ^ sign);
     const V c = half * simd::select<4>(xyz, lo, zero) + half * hi;
-    V k = (c - base) * scale;
-    k = simd::select<4>(k < last, k, last);  // also maps NaN (inf * 0 on a flat axis) to the last bucket
-    alignas(16) float kf[4];
-    simd::store<4>(kf, k);
+    // k < last ? k : last, also mapping NaN (inf * 0 on a flat axis) to the last bucket; then truncated, like
+    // Binner::bin's conversion (k is in [0, last]).
+    alignas(16) std::uint32_t kf[4];
+    simd::store_int<4>(kf, simd::truncate_to_int<4>(simd::min_or_acc<4>((c - base) * scale, last)));
     for (int a = 0; a < 3; ++a) {
-      const int kb = static_cast<int>(kf[a]);
+      const std::uint32_t kb = kf[a];
       float* b = bins.box[a][kb];
       simd::store<8>(b, simd::min<8>(simd::load<8>(b), lo_neg_hi));
       ++bins.count[a][kb];
@@ -93,6 +93,87 @@ void bin_refs(const PrimRef* refs, std::size_t count, std::size_t stride, const 
   }
 }
 
+namespace {
+
+/// Plane costs of one axis in double (T: the type of the areas): cost[k] for k < nb - 1, +inf for invalid planes.
+template <class T>
+void double_costs(const float (*left)[8], const float (*right)[8], const std::uint32_t* left_count,
+                  const std::uint32_t* right_count, const std::uint32_t* count, int nb, double ci, int block_shift,
+                  double* cost) {
+  const std::uint32_t round = (1u << block_shift) - 1;
+  const std::uint64_t inf_bits = std::bit_cast<std::uint64_t>(std::numeric_limits<double>::infinity());
+  alignas(32) T left_area[max_bins], right_area[max_bins];
+  neg_box_areas<T>(left, nb, left_area);
+  neg_box_areas<T>(right, nb, right_area);
+  for (int k = 0; k < nb - 1; ++k) {
+    const double c = ci * (double(left_area[k]) * double((left_count[k] + round) >> block_shift) +
+                           double(right_area[k + 1]) * double((right_count[k + 1] + round) >> block_shift));
+    // Invalid planes cost +inf, chosen with integer masks: a branch here would be unpredictable.
+    const std::uint64_t keep = std::uint64_t{0} - std::uint64_t((count[k] != 0) & (right_count[k + 1] != 0));
+    cost[k] = std::bit_cast<double>((std::bit_cast<std::uint64_t>(c) & keep) | (inf_bits & ~keep));
+  }
+}
+
+/// The lowest cost among cost[0, planes) and the first plane that has it (+inf and -1 when every plane is
+/// invalid). The minimum over four independent chains first, then the first plane equal to it: the same plane as a
+/// running `cost[k] < best` scan, without that scan's loop-carried compare-and-select chain. Costs are finite or
+/// +inf, never NaN. `cost` must have room for planes rounded up to 4.
+double first_lowest(double* cost, int planes, int& plane) {
+  const int padded4 = (planes + 3) & ~3;
+  for (int k = planes; k < padded4; ++k) cost[k] = std::numeric_limits<double>::infinity();
+  double m[4];
+  for (int j = 0; j < 4; ++j) m[j] = std::numeric_limits<double>::infinity();
+  for (int k = 0; k < padded4; k += 4)
+    for (int j = 0; j < 4; ++j) m[j] = cost[k + j] < m[j] ? cost[k + j] : m[j];
+  const double m01 = m[1] < m[0] ? m[1] : m[0], m23 = m[3] < m[2] ? m[3] : m[2];
+  const double lowest = m23 < m01 ? m23 : m01;
+  plane = -1;
+  if (lowest == std::numeric_limits<double>::infinity()) return lowest;
+  plane = 0;
+  while (!(cost[plane] == lowest)) ++plane;
+  return lowest;
+}
+
+/// FloatCosts: the lowest plane cost of one axis in float, eight planes per vector, and the first plane that has
+/// it (-1: no valid plane). cost = ci * (A_l * blocks_l + A_r * blocks_r), each operation rounded in float.
+/// Rows past nb of `left` / `right` and entries past nb of the counts are padding (+inf boxes, zero counts).
+float float_lowest(const float (*left)[8], const float (*right)[8], const std::uint32_t* left_count,
+                   const std::uint32_t* right_count, const std::uint32_t* count, int nb, float ci, int block_shift,
+                   int& plane) {
+  using V8 = simd::vfloat<8>;
+  using I8 = simd::vint<8>;
+  alignas(32) float left_area[max_bins + 8], right_area[max_bins + 8];
+  neg_box_areas<float>(left, nb, left_area);
+  neg_box_areas<float>(right + 1, nb - 1, right_area);  // right_area[k]: the right side of plane k (row k + 1)
+  const int planes = nb - 1;
+  const I8 round(static_cast<std::int32_t>((1u << block_shift) - 1)), zero(0);
+  const V8 cv(ci), pinf(inf);
+  V8 cost[max_bins / 8];
+  V8 lowest = pinf;
+  for (int k = 0, v = 0; k < planes; k += 8, ++v) {
+    const I8 nl = simd::loadu_int<8>(left_count + k), nr = simd::loadu_int<8>(right_count + k + 1);
+    const I8 nk = simd::loadu_int<8>(count + k);
+    const V8 bl = simd::to_float<8>((nl + round) >> block_shift), br = simd::to_float<8>((nr + round) >> block_shift);
+    const V8 c = cv * (simd::load<8>(left_area + k) * bl + simd::load<8>(right_area + k) * br);
+    // Padding planes (k >= planes) have an empty right side (zero counts), so they are invalid like empty buckets.
+    const auto valid = simd::as_fmask<8>((nk != zero) && (nr != zero));
+    cost[v] = simd::select<8>(valid, c, pinf);
+    lowest = simd::min<8>(lowest, cost[v]);
+  }
+  const float m = simd::reduce_min<8>(lowest);
+  plane = -1;
+  if (!(m < inf)) return m;
+  for (int v = 0;; ++v) {
+    const std::uint32_t eq = simd::movemask<8>(cost[v] == V8(m));
+    if (eq != 0) {
+      plane = v * 8 + simd::first_bit(eq);
+      return m;
+    }
+  }
+}
+
+}  // namespace
+
 /// The binned sweep of every splittable axis. For each plane k (between buckets k and k+1) the cost is
 /// C_i (A_l blocks_l + A_r blocks_r); a plane counts only when bucket k and the right side are not empty (a plane
 /// after an empty bucket has the same sides and cost as the one before it, which wins the tie). The cheapest plane
@@ -102,13 +183,16 @@ template <class T>
 bool sweep(const Bins& bins, const bool* splittable, int nb, double ci, int block_shift, double& best_cost,
            Split& best, float* left_box, float* right_box) {
   using V8 = simd::vfloat<8>;
-  const int padded = (nb + 7) & ~7;
-  alignas(32) float right[3][max_bins][8];  // right[a][k]: union of buckets k..nb-1
-  alignas(32) float left[3][max_bins][8];   // left[a][k]: union of buckets 0..k
-  std::uint32_t right_count[3][max_bins], left_count[3][max_bins];
+  const int padded = ((nb + 1) + 7) & ~7;  // FloatCosts reads right rows 1..nb - 1 rounded up to 8 past row 1
+  alignas(32) float right[3][max_bins + 8][8];  // right[a][k]: union of buckets k..nb-1
+  alignas(32) float left[3][max_bins + 8][8];   // left[a][k]: union of buckets 0..k
+  // Counts padded with zeros past nb (FloatCosts reads eight at a time).
+  alignas(32) std::uint32_t right_count[3][max_bins + 8], left_count[3][max_bins + 8], count[3][max_bins + 8];
   // Both prefix sweeps, the three axes interleaved (independent min chains); rows past nb padded with empties.
-  for (int a = 0; a < 3; ++a)
+  for (int a = 0; a < 3; ++a) {
     for (int k = nb; k < padded; ++k) simd::store<8>(left[a][k], V8(inf)), simd::store<8>(right[a][k], V8(inf));
+    for (int k = nb; k < nb + 8; ++k) left_count[a][k] = right_count[a][k] = count[a][k] = 0;
+  }
   {
     V8 acc[3] = {V8(inf), V8(inf), V8(inf)};
     std::uint32_t cnt[3] = {0, 0, 0};
@@ -117,6 +201,7 @@ bool sweep(const Bins& bins, const bool* splittable, int nb, double ci, int bloc
         acc[a] = simd::min<8>(acc[a], simd::load<8>(bins.box[a][k]));
         simd::store<8>(right[a][k], acc[a]);
         right_count[a][k] = cnt[a] += bins.count[a][k];
+        count[a][k] = bins.count[a][k];
       }
   }
   {
@@ -129,41 +214,25 @@ bool sweep(const Bins& bins, const bool* splittable, int nb, double ci, int bloc
         left_count[a][k] = cnt[a] += bins.count[a][k];
       }
   }
-  const std::uint32_t round = (1u << block_shift) - 1;
-  const std::uint64_t inf_bits = std::bit_cast<std::uint64_t>(std::numeric_limits<double>::infinity());
   bool found = false;
   for (int a = 0; a < 3; ++a) {
     if (!splittable[a]) continue;
-    alignas(32) T left_area[max_bins], right_area[max_bins];
-    neg_box_areas<T>(left[a], nb, left_area);
-    neg_box_areas<T>(right[a], nb, right_area);
-    double cost[max_bins];
-    for (int k = 0; k < nb - 1; ++k) {
-      const double c = ci * (double(left_area[k]) * double((left_count[a][k] + round) >> block_shift) +
-                             double(right_area[k + 1]) * double((right_count[a][k + 1] + round) >> block_shift));
-      // Invalid planes cost +inf, chosen with integer masks: a branch here would be unpredictable.
-      const std::uint64_t keep = std::uint64_t{0} - std::uint64_t((bins.count[a][k] != 0) & (right_count[a][k + 1] != 0));
-      cost[k] = std::bit_cast<double>((std::bit_cast<std::uint64_t>(c) & keep) | (inf_bits & ~keep));
+    int plane;
+    double axis_best;
+    if constexpr (std::is_same_v<T, FloatCosts>) {
+      axis_best = float_lowest(left[a], right[a], left_count[a], right_count[a], count[a], nb, float(ci),
+                               block_shift, plane);
+    } else {
+      alignas(32) double cost[max_bins];
+      double_costs<T>(left[a], right[a], left_count[a], right_count[a], count[a], nb, ci, block_shift, cost);
+      axis_best = first_lowest(cost, nb - 1, plane);
     }
-    // The first plane with the axis's lowest cost, taken when strictly below best_cost (ties keep the earlier
-    // axis). The minimum over four independent chains first, then the first plane equal to it: the same plane as a
-    // running `cost[k] < best` scan, without that scan's loop-carried compare-and-select chain (the hottest part of
-    // the sweep). Costs are finite or +inf, never NaN; NaN would be skipped by both forms anyway.
-    const int planes = nb - 1, padded4 = (planes + 3) & ~3;
-    for (int k = planes; k < padded4; ++k) cost[k] = std::numeric_limits<double>::infinity();
-    double m[4];
-    for (int j = 0; j < 4; ++j) m[j] = std::numeric_limits<double>::infinity();
-    for (int k = 0; k < padded4; k += 4)
-      for (int j = 0; j < 4; ++j) m[j] = cost[k + j] < m[j] ? cost[k + j] : m[j];
-    const double m01 = m[1] < m[0] ? m[1] : m[0], m23 = m[3] < m[2] ? m[3] : m[2];
-    const double axis_best = m23 < m01 ? m23 : m01;
-    if (axis_best < best_cost) {
-      int best_k = 0;
-      while (!(cost[best_k] == axis_best)) ++best_k;
+    // Strictly below best_cost: ties keep the earlier axis.
+    if (plane >= 0 && axis_best < best_cost) {
       best_cost = axis_best;
       best.kind = Split::sah;
       best.axis = a;
-      best.bin = best_k;
+      best.bin = plane;
       found = true;
     }
   }
@@ -176,5 +245,6 @@ bool sweep(const Bins& bins, const bool* splittable, int nb, double ci, int bloc
 
 template bool sweep<float>(const Bins&, const bool*, int, double, int, double&, Split&, float*, float*);
 template bool sweep<double>(const Bins&, const bool*, int, double, int, double&, Split&, float*, float*);
+template bool sweep<FloatCosts>(const Bins&, const bool*, int, double, int, double&, Split&, float*, float*);
 
 }  // namespace mq::detail

@@ -98,12 +98,25 @@ struct alignas(64) Bins {
 /// its bucket on each axis.
 void bin_refs(const PrimRef* refs, std::size_t count, std::size_t stride, const Binner& binner, Bins& bins);
 
+/// Tag for sweep: areas and costs in float, eight planes per vector operation. Exact integers and no overflow
+/// only under float_costs_fit (the caller checks); then cost = C_i * (A_l * blocks_l + A_r * blocks_r) rounded in
+/// float after every operation.
+struct FloatCosts {};
+
+/// True when sweep<FloatCosts> is safe for a range of n references in `box`: block counts below 2^24 (exact in
+/// float) and every cost far below FLT_MAX.
+inline bool float_costs_fit(const BuildBox& box, std::size_t n, double ci) {
+  const double e = std::max({box.extent(0), box.extent(1), box.extent(2)});
+  return n < (std::size_t{1} << 24) && ci > 0.0 && 6.0 * e * e * double(n) * ci < 1e36;
+}
+
 /// The binned sweep of every splittable axis. For each plane k (between buckets k and k+1) the cost is
 /// C_i (A_l blocks_l + A_r blocks_r); a plane counts only when bucket k and the right side are not empty (a plane
 /// after an empty bucket has the same sides and cost as the one before it, which wins the tie). The cheapest plane
 /// wins; ties: the lowest axis, then the lowest plane. Updates best_cost / best and returns true when some plane
 /// was taken; `left_box` / `right_box` receive the (lo, -hi) boxes of the winner's sides.
-/// T: the type areas are computed in (float when the extents cannot overflow it, else double).
+/// T: the type areas are computed in (float when the extents cannot overflow it, else double; costs in double),
+/// or FloatCosts.
 template <class T>
 bool sweep(const Bins& bins, const bool* splittable, int nb, double ci, int block_shift, double& best_cost,
            Split& best, float* left_box, float* right_box);

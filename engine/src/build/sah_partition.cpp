@@ -28,8 +28,7 @@ std::size_t BinnedSah::partition(const BuildRange& r, BuildBox& lcbox, BuildBox&
   const int axis = r.split.axis;
   const float base = binner.base[axis], scale = binner.scale[axis];
   // Bucket int(min(k, last)) <= bin  <=>  k < bin + 1 for k in [0, +inf] (NaN: false, like the last bucket).
-  const float limit_s = float(r.split.bin + 1);
-  const V limit(limit_s);
+  const V limit(float(r.split.bin + 1));
   PrimRef* refs = refs_ + r.begin;
   const std::size_t n = r.size();
   const std::size_t words = (n + 63) / 64;
@@ -49,7 +48,8 @@ std::size_t BinnedSah::partition(const BuildRange& r, BuildBox& lcbox, BuildBox&
   const bool boxes = lbox != nullptr;
   // Pass 1 over words [wb, we).
   auto classify = [&]<bool Boxes>(std::size_t wb, std::size_t we, Side& out) {
-    const V half(0.5f), zero(0.0f), pinf(inf), ninf(-inf);
+    const V half(0.5f), zero(0.0f), pinf(inf), ninf(-inf), vbase(base), vscale(scale);
+    const simd::vint<4> pick(axis);
     const auto xyz = simd::mask_from_bits<4>(0x7);
     V llo = out.llo, lhi = out.lhi, rlo = out.rlo, rhi = out.rhi;
     V blo_l = out.blo_l, bhi_l = out.bhi_l, blo_r = out.blo_r, bhi_r = out.bhi_r;
@@ -61,10 +61,10 @@ std::size_t BinnedSah::partition(const BuildRange& r, BuildBox& lcbox, BuildBox&
       for (std::size_t b = 0; b < e; ++b) {
         const V lo = simd::load<4>(x[b].box.lo), hi = simd::load<4>(x[b].box.hi);
         const V c = half * simd::select<4>(xyz, lo, zero) + half * hi;
-        // The same float operations as bin_range's lane `axis`: 0.5 lo + 0.5 hi, minus base, times scale.
-        const float k = (x[b].centroid(axis) - base) * scale;
-        const auto left = V(k) < limit;
-        m |= std::uint64_t(!(k < limit_s)) << b;
+        // The same float operations as bin_range's lane `axis`: 0.5 lo + 0.5 hi, minus base, times scale; lane
+        // `axis` of the comparison, broadcast to every lane (NaN compares false: the last bucket, right).
+        const auto left = simd::permute<4>((c - vbase) * vscale, pick) < limit;
+        m |= std::uint64_t(~simd::movemask<4>(left) & 1u) << b;
         llo = simd::min<4>(llo, simd::select<4>(left, c, pinf));
         lhi = simd::max<4>(lhi, simd::select<4>(left, c, ninf));
         rlo = simd::min<4>(rlo, simd::select<4>(left, pinf, c));

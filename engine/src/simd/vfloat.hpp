@@ -198,12 +198,25 @@ inline vfloat<W> max(const vfloat<W>& a, const vfloat<W>& b) {
 /// convention, so a 0 * inf slab (ray parallel to a plane it lies in) does not constrain the interval.
 template <int W>
 inline vfloat<W> max_or_acc(const vfloat<W>& a, const vfloat<W>& acc) {
-  return xsimd::select(a > acc, a, acc);
+  if constexpr (W == 4) {
+    return _mm_max_ps(a, acc);  // a > acc ? a : acc, exactly
+  } else if constexpr (W == 8) {
+    return _mm256_max_ps(a, acc);
+  } else {
+    return xsimd::select(a > acc, a, acc);
+  }
 }
-/// Lane-wise min(a, acc) that keeps `acc` where `a` is NaN.
+/// Lane-wise min(a, acc) that keeps `acc` where `a` is NaN: a < acc ? a : acc, which is exactly what x86's
+/// minps computes (the second operand wins unless the first is smaller).
 template <int W>
 inline vfloat<W> min_or_acc(const vfloat<W>& a, const vfloat<W>& acc) {
-  return xsimd::select(a < acc, a, acc);
+  if constexpr (W == 4) {
+    return _mm_min_ps(a, acc);
+  } else if constexpr (W == 8) {
+    return _mm256_min_ps(a, acc);
+  } else {
+    return xsimd::select(a < acc, a, acc);
+  }
 }
 template <int W>
 inline vfloat<W> abs(const vfloat<W>& a) {
@@ -218,6 +231,35 @@ inline vint<W> as_int(const vfloat<W>& a) {
 template <int W>
 inline vfloat<W> as_float(const vint<W>& a) {
   return xsimd::bitwise_cast<vfloat<W>>(a);
+}
+/// Lane i of the result is lane idx[i] of v (every idx in [0, W)).
+template <int W>
+inline vfloat<W> permute(const vfloat<W>& v, const vint<W>& idx) {
+  if constexpr (W == 4) {
+    return _mm_permutevar_ps(v, idx);
+  } else if constexpr (W == 8) {
+    return _mm256_permutevar8x32_ps(v, idx);
+  } else {
+#if defined(__AVX512F__)
+    return _mm512_permutexvar_ps(idx, v);
+#endif
+  }
+}
+/// Lane-wise float -> int32 conversion rounding toward zero (lanes must be in int32 range).
+template <int W>
+inline vint<W> truncate_to_int(const vfloat<W>& a) {
+  if constexpr (W == 4) {
+    return _mm_cvttps_epi32(a);
+  } else if constexpr (W == 8) {
+    return _mm256_cvttps_epi32(a);
+  } else {
+    return xsimd::to_int(a);
+  }
+}
+/// Lane-wise int32 -> float conversion (exact below 2^24).
+template <int W>
+inline vfloat<W> to_float(const vint<W>& a) {
+  return xsimd::to_float(a);
 }
 /// Converts an int32 lane mask into a float lane mask (same lanes).
 template <int W>
