@@ -1,24 +1,18 @@
 #include "build/prim_refs.hpp"
 
 #include "build/executor.hpp"
+#include "simd/vfloat.hpp"
 
 namespace mq::detail {
 namespace {
 
-PrimRef make_ref(const Triangle& t, std::uint32_t id) {
-  PrimRef r;
-  for (int k = 0; k < 3; ++k) {
-    r.box.lo[k] = std::min(std::min(t.v0[k], t.v1[k]), t.v2[k]);
-    r.box.hi[k] = std::max(std::max(t.v0[k], t.v1[k]), t.v2[k]);
-  }
-  r.box.hi[3] = 0.0f;
-  r.set_id(id);
-  return r;
-}
+using V = simd::vfloat<4>;
 
-void grow_centroid(BuildBox& cb, const PrimRef& r) {
-  float c[4] = {r.centroid(0), r.centroid(1), r.centroid(2), 0.0f};
-  cb.grow_point(c);
+/// Vertex v as (x, y, z, junk): one 16-byte load, except for the last vertex (12 bytes left in the array).
+V load_vertex(const Vec3* p, std::uint32_t v, std::size_t count) {
+  if (v + std::size_t{1} < count) return simd::loadu<4>(&p[v].x);
+  alignas(16) const float c[4] = {p[v].x, p[v].y, p[v].z, 0.0f};
+  return simd::load<4>(c);
 }
 
 constexpr std::size_t chunk_size = std::size_t{1} << 13;
@@ -27,6 +21,43 @@ struct ChunkResult {
   std::size_t count = 0;
   BuildBox bounds, centroid_bounds;
 };
+
+/// References of triangles [begin, end) into dst (usable ones only, in id order); grows r's bounds. Four lanes at
+/// once with the scalar definitions' exact operations: lo = min(min(v0, v1), v2) and hi = max(max(v0, v1), v2) as
+/// std::min / std::max order them (the same bits, signed zeros included), centroid = 0.5 lo + 0.5 hi, and
+/// is_buildable's test (|c| <= max_coordinate for all nine coordinates; NaN fails).
+void refs_of_chunk(const Mesh& mesh, std::size_t begin, std::size_t end, PrimRef* dst, ChunkResult& r) {
+  const Vec3* p = mesh.positions().data();
+  const std::size_t nv = mesh.vertex_count();
+  const std::uint32_t* idx = mesh.indices().data();
+  const auto xyz = simd::mask_from_bits<4>(0x7);
+  const V zero(0.0f), half(0.5f), limit(max_coordinate);
+  V blo(inf), bhi(-inf), clo(inf), chi(-inf);
+  std::size_t count = 0;
+  for (std::size_t i = begin; i < end; ++i) {
+    const V a = load_vertex(p, idx[3 * i], nv), b = load_vertex(p, idx[3 * i + 1], nv);
+    const V c = load_vertex(p, idx[3 * i + 2], nv);
+    const auto ok = simd::abs<4>(a) <= limit && simd::abs<4>(b) <= limit && simd::abs<4>(c) <= limit;
+    if ((simd::movemask<4>(ok) & 0x7u) != 0x7u) continue;
+    // std::min(x, y) is y < x ? y : x = min_or_acc(y, x); std::max(x, y) is x < y ? y : x = max_or_acc(y, x).
+    const V lo = simd::select<4>(xyz, simd::min_or_acc<4>(c, simd::min_or_acc<4>(b, a)), zero);
+    const V hi = simd::select<4>(xyz, simd::max_or_acc<4>(c, simd::max_or_acc<4>(b, a)), zero);
+    PrimRef& ref = dst[count++];
+    simd::store<4>(ref.box.lo, lo);
+    simd::store<4>(ref.box.hi, hi);
+    ref.set_id(static_cast<std::uint32_t>(i));
+    blo = simd::min_or_acc<4>(lo, blo);
+    bhi = simd::max_or_acc<4>(hi, bhi);
+    // BuildBox::grow_point: std::min(lo, p) = min_or_acc(p, lo), std::max(hi, p) = max_or_acc(p, hi).
+    const V centroid = half * lo + half * hi;
+    clo = simd::min_or_acc<4>(centroid, clo);
+    chi = simd::max_or_acc<4>(centroid, chi);
+  }
+  r.count = count;
+  // Lane 3 (zero here) is meaningless to readers.
+  simd::store<4>(r.bounds.lo, blo), simd::store<4>(r.bounds.hi, bhi);
+  simd::store<4>(r.centroid_bounds.lo, clo), simd::store<4>(r.centroid_bounds.hi, chi);
+}
 
 }  // namespace
 
@@ -39,18 +70,9 @@ PrimRefs compute_prim_refs(const Mesh& mesh) {
 
   // One pass: chunk c writes its usable references, in id order, from slot c * chunk_size on.
   parallel_for(chunks, 1, [&](std::size_t cb, std::size_t ce) {
-    for (std::size_t c = cb; c < ce; ++c) {
-      ChunkResult& r = partial[c];
-      PrimRef* dst = out.refs.data() + c * chunk_size;
-      for (std::size_t i = c * chunk_size, e = std::min(n, i + chunk_size); i < e; ++i) {
-        const Triangle t = mesh.triangle(i);
-        if (!is_buildable(t)) continue;
-        const PrimRef ref = make_ref(t, static_cast<std::uint32_t>(i));
-        r.bounds.grow(ref.box);
-        grow_centroid(r.centroid_bounds, ref);
-        dst[r.count++] = ref;
-      }
-    }
+    for (std::size_t c = cb; c < ce; ++c)
+      refs_of_chunk(mesh, c * chunk_size, std::min(n, (c + 1) * chunk_size), out.refs.data() + c * chunk_size,
+                    partial[c]);
   });
   // Close the gaps left by unusable triangles (none in the common case), in chunk order: deterministic.
   std::size_t k = 0;
