@@ -14,6 +14,7 @@
 #include "bvh/wide_node.hpp"
 #include "../fuzz/tree_query_check.hpp"
 #include "io/bvh_validation.hpp"
+#include "io/file_bytes.hpp"
 #include "io/tree_format.hpp"
 #include "io/tree_reader.hpp"
 #include "meshquery/meshquery.hpp"
@@ -323,4 +324,58 @@ TEST_CASE("io: a tree loaded into memory does not depend on its file (truncated,
         }
     }
   }
+}
+
+TEST_CASE("io: loads into memory read no byte before fetching it (new buffers poisoned, memory reused)") {
+  // Memory buffers come from the allocator uninitialised (memory an earlier load freed is handed out again):
+  // poisoning every new buffer with 0xA5 must change nothing, for good files (identical bytes) and damaged ones
+  // (still rejected), and a damaged file loaded right after its good twin of the same size (whose freed buffer the
+  // allocator may hand out again, holding the good bytes) must be rejected too. Sizes below and above
+  // AlignedBuffer::huge_threshold; every structure; both levels; 1 and 2 threads, split or not.
+  struct Poison {
+    explicit Poison(bool on) { mq::detail::poison_new_buffers = on; }
+    ~Poison() { mq::detail::poison_new_buffers = false; }
+  };
+  struct Split {
+    explicit Split(int s) { mq::detail::integrity_split_override = s; }
+    ~Split() { mq::detail::integrity_split_override = 0; }
+  };
+  for (std::size_t tris : {std::size_t{300}, std::size_t{40000}})
+    for (const mq::test::StructureConfig& config : mq::test::all_structures()) {
+      const std::vector<std::byte> bytes =
+          mq::serialize_scene(mq::Scene::build(mq::test::random_soup(37, tris), config.options));
+      const fs::path path = scratch("poisoned.tree"), bad_path = scratch("poisoned_bad.tree");
+      mq::save_scene(mq::load_scene_from_memory(bytes), path.string());
+      for (bool poison : {true, false})
+        for (mq::Validation v : {mq::Validation::integrity, mq::Validation::full})
+          for (int threads : {1, 2})
+            for (int split : {1, 2}) {
+              if (threads == 1 && split == 2) continue;
+              const Poison p(poison);
+              const Split s(split);
+              const std::string what = config.name + " / " + std::to_string(tris) + " / " + mq::to_string(v) +
+                                       " / t" + std::to_string(threads) + (split == 2 ? " split" : "") +
+                                       (poison ? " / poisoned" : "");
+              const mq::LoadOptions o{.mode = mq::LoadMode::memory, .validation = v, .threads = threads};
+              CHECK_MESSAGE(mq::serialize_scene(mq::load_scene(path.string(), o)) == bytes, what);
+              CHECK_MESSAGE(mq::serialize_scene(mq::load_scene_from_memory(bytes, "poisoned", o)) == bytes, what);
+              // Damage near the start, in the middle and at the end, each right after a good load.
+              for (std::size_t at : {std::size_t{400}, bytes.size() / 2, bytes.size() - 1}) {
+                std::vector<std::byte> bad = bytes;
+                bad[at] ^= std::byte{0x10};
+                (void)mq::load_scene_from_memory(bytes, "good", o);
+                CHECK_THROWS_AS_MESSAGE((void)mq::load_scene_from_memory(bad, "poisoned", o), mq::Error,
+                                        what << " @" << at);
+                {
+                  std::ofstream out(bad_path, std::ios::binary | std::ios::trunc);
+                  out.write(reinterpret_cast<const char*>(bad.data()), static_cast<std::streamsize>(bad.size()));
+                }
+                (void)mq::load_scene(path.string(), o);
+                CHECK_THROWS_AS_MESSAGE((void)mq::load_scene(bad_path.string(), o), mq::Error, what << " @" << at);
+              }
+              CHECK_THROWS_AS_MESSAGE(
+                  (void)mq::load_scene_from_memory(std::span(bytes.data(), bytes.size() - 64), "poisoned", o),
+                  mq::Error, what);
+            }
+    }
 }

@@ -7,6 +7,7 @@
 
 #include <cerrno>
 #include <cstdint>
+#include <cstdlib>
 #include <cstring>
 #include <algorithm>
 #include <new>
@@ -78,20 +79,24 @@ FileBytes filled_on_demand(std::shared_ptr<AlignedBuffer> buffer, std::span<cons
 
 AlignedBuffer::AlignedBuffer(std::size_t size) {
   const bool huge = size >= huge_threshold;
-  // Huge: whole 2 MiB pages from a 2 MiB boundary (the last one partly unused).
-  const std::size_t used = huge ? (size + huge_page - 1) & ~(huge_page - 1) : (size == 0 ? 64 : size);
-  region_size = used + (huge ? huge_page : 0);
-  region = ::mmap(nullptr, region_size, PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS, -1, 0);
-  if (region == MAP_FAILED) throw std::bad_alloc();
-  auto start = reinterpret_cast<std::uintptr_t>(region);
-  if (huge) start = (start + huge_page - 1) & ~(std::uintptr_t{huge_page} - 1);
+  // Huge: whole 2 MiB pages from a 2 MiB boundary (the last one partly unused), so one more huge page of slack for
+  // aligning inside the block. malloc, not aligned_alloc: glibc serves every aligned request of a size it has seen
+  // freed with a fresh mapping again (its dynamic mmap threshold), while a plain request of the same size gets the
+  // freed memory back.
+  const std::size_t alignment = huge ? huge_page : 64;
+  const std::size_t used = size == 0 ? 64 : huge ? (size + huge_page - 1) & ~(huge_page - 1) : size;
+  if (used < size || used > SIZE_MAX - alignment) throw std::bad_alloc();  // wrapped around
+  region = std::malloc(used + alignment);
+  if (region == nullptr) throw std::bad_alloc();
+  const auto start = (reinterpret_cast<std::uintptr_t>(region) + alignment - 1) & ~(std::uintptr_t{alignment} - 1);
   data = reinterpret_cast<std::byte*>(start);
 #ifdef MADV_HUGEPAGE
-  if (huge) ::madvise(data, used, MADV_HUGEPAGE);
+  if (huge) ::madvise(data, used, MADV_HUGEPAGE);  // a hint: failure is harmless
 #endif
+  if (poison_new_buffers.load(std::memory_order_relaxed)) std::memset(data, 0xA5, used);
 }
 
-AlignedBuffer::~AlignedBuffer() { ::munmap(region, region_size); }
+AlignedBuffer::~AlignedBuffer() { std::free(region); }
 
 FileBytes map_file(const std::string& path) {
   Descriptor d;
