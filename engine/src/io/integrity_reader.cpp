@@ -285,9 +285,8 @@ Scene parse_integrity(const FileBytes& file, const FileHeader& h, const Reader& 
   if (s == Structure::bvh && h.block_width != h.node_width)
     r.fail("block width " + n2s(h.block_width) + " != node width " + n2s(h.node_width));
   const int force = integrity_split_override.load();
-  const std::size_t split_bytes = file.fetch_range ? integrity_split_bytes_memory : integrity_split_bytes;
   const bool split = resolve_threads(threads) >= 2 && force != 1 &&
-                     (force == 2 || file.bytes.size() >= split_bytes);
+                     (force == 2 || file.bytes.size() >= integrity_split_bytes);
   IntegrityLoad load(file, h, r);
   const std::function<Scene()> finish = s != Structure::bvh ? load.run_other()
                                         : h.node_width == 4 ? load.run_bvh<4>(split)

@@ -5,21 +5,19 @@
 
 namespace mq::detail {
 
-/// Files of at least this many bytes are checked on two threads at the integrity level when the load may use two
-/// (smaller ones on one: handing work to a second thread costs more than it saves; on the project's VM a forced
-/// split of a 3.5 MB file saved nothing in wall time, while a 57 MB file's calling thread went from 7.6 to 4.0 ms).
-inline constexpr std::size_t integrity_split_bytes = std::size_t{4} << 20;
-/// The same when loading into memory (LoadMode::memory, load_scene_from_memory): there the copy and the zeroing of
-/// fresh pages make each byte cost about 1.5x as much as mapped, and the copying is shared between the threads, so
-/// the split pays from a file of more than one 2 MiB page (project VM, wall time in one process with the load's
-/// threads at real-time priority, so other sessions' builds could not delay the second thread: 3.5 MB file 0.45-0.51
-/// -> 0.39-0.41 ms split; the 1.4 MB file neither gained nor lost, 0.20-0.24 ms either way). Measured without that
-/// priority, with the other core busy, the second thread rarely started in time and the split showed no gain.
-inline constexpr std::size_t integrity_split_bytes_memory = std::size_t{2} << 20;
+/// Files of at least this many bytes are checked on two threads at the integrity level when the load may use two, by
+/// mmap and into memory alike; smaller ones on one, where handing work to the second thread costs more than it saves.
+/// Project VM, wall time, min of 15 blocks of 20 back-to-back loads (the second thread still awake, as in a loop of
+/// loads or the bench) and of 8 blocks with 3 ms of sleep before each load (the second thread asleep, as for a single
+/// load), one thread -> split, memory buffers reused from the heap: 0.1 MB file, back to back, mmap 0.025 -> 0.028 ms,
+/// memory 0.030 -> 0.034 (worse); 0.3 MB: mmap 0.042 -> 0.036, memory 0.054 -> 0.047, after sleep memory 0.095 ->
+/// 0.107 (worse); 0.6 MB: mmap 0.060 -> 0.049, memory 0.085 -> 0.064, after sleep mmap even, memory 0.154 -> 0.135;
+/// 1.2 MB: 0.094 -> 0.071 and 0.142 -> 0.103, after sleep both better (p25 figures). Into memory, a split load's
+/// first thread also copies block pieces once done with its own sections (PieceClaims), so the copying is shared.
+inline constexpr std::size_t integrity_split_bytes = std::size_t{512} << 10;
 
 /// For tests: 2 makes every integrity-level load that may use two threads split its work however small the file,
-/// 1 never splits; 0 (the default) splits at integrity_split_bytes (integrity_split_bytes_memory into memory). The
-/// outcome and the message are the same.
+/// 1 never splits; 0 (the default) splits at integrity_split_bytes. The outcome and the message are the same.
 inline std::atomic<int> integrity_split_override{0};
 
 }  // namespace mq::detail
