@@ -4,7 +4,9 @@
 // naive scene's point by point on curved surfaces near which they cull most, at several scales and offsets.
 #include <doctest/doctest.h>
 
+#include <algorithm>
 #include <cfloat>
+#include <memory>
 #include <cmath>
 #include <cstring>
 #include <vector>
@@ -60,6 +62,43 @@ Scene build_bvh(const Mesh& mesh, int width) {
 
 }  // namespace
 
+/// Checks that every corner under every slot lies in the slot's oriented box (in double) and the axes are
+/// orthonormal to float precision; returns the number of corner-axis checks made.
+template <int W>
+std::size_t check_conservative(const BvhArrays<W>& a, const ClosestFrames<W>& f) {
+  REQUIRE(f.frames.size() == a.nodes.size());
+  std::size_t bad = 0, checked = 0;
+  for (std::size_t n = 0; n < a.nodes.size(); ++n)
+    for (int slot = 0; slot < W; ++slot) {
+      const ChildFrames<W>& fr = f.frames[n];
+      const std::uint32_t ref = a.nodes[n].child[slot];
+      if (ChildRef::is_empty(ref)) {
+        for (int k = 0; k < 3; ++k) {
+          CHECK(fr.lo[k][slot] == -inf);
+          CHECK(fr.hi[k][slot] == inf);
+        }
+        continue;
+      }
+      DVec3 ax[3];
+      for (int k = 0; k < 3; ++k) ax[k] = {fr.ax[k][0][slot], fr.ax[k][1][slot], fr.ax[k][2][slot]};
+      for (int k = 0; k < 3; ++k) {
+        CHECK(std::fabs(dot(ax[k], ax[k]) - 1.0) < 1e-6);
+        CHECK(std::fabs(dot(ax[k], ax[(k + 1) % 3])) < 1e-6);
+      }
+      std::vector<std::pair<std::uint32_t, int>> lanes;
+      lanes_under<W>(a, ref, lanes);
+      for (auto [b, i] : lanes)
+        for (int c = 0; c < 3; ++c)
+          for (int k = 0; k < 3; ++k) {
+            const double t = dot(ax[k], corner(a.blocks[b], i, c));
+            ++checked;
+            if (!(t >= fr.lo[k][slot] && t <= fr.hi[k][slot])) ++bad;
+          }
+    }
+  CHECK(bad == 0);
+  return checked;
+}
+
 TEST_CASE_TEMPLATE("closest frames: every corner under a slot lies in its oriented box; axes orthonormal", T, Width<4>,
                    Width<8>) {
   constexpr int W = T::value;
@@ -67,40 +106,63 @@ TEST_CASE_TEMPLATE("closest frames: every corner under a slot lies in its orient
     CAPTURE(nm.name);
     const Scene s = build_bvh(nm.mesh, W);
     const BvhScene<W>& bvh = bvh_of<W>(s);
-    const BvhArrays<W>& a = bvh.arrays();
     const ClosestFrames<W>* f = bvh.closest_frames();
     REQUIRE(f != nullptr);
-    REQUIRE(f->frames.size() == a.nodes.size());
-    std::size_t bad = 0, checked = 0;
-    for (std::size_t n = 0; n < a.nodes.size(); ++n)
-      for (int slot = 0; slot < W; ++slot) {
-        const ChildFrames<W>& fr = f->frames[n];
-        const std::uint32_t ref = a.nodes[n].child[slot];
-        if (ChildRef::is_empty(ref)) {
-          for (int k = 0; k < 3; ++k) {
-            CHECK(fr.lo[k][slot] == -inf);
-            CHECK(fr.hi[k][slot] == inf);
-          }
-          continue;
-        }
-        DVec3 ax[3];
-        for (int k = 0; k < 3; ++k) ax[k] = {fr.ax[k][0][slot], fr.ax[k][1][slot], fr.ax[k][2][slot]};
-        for (int k = 0; k < 3; ++k) {
-          CHECK(std::fabs(dot(ax[k], ax[k]) - 1.0) < 1e-6);
-          CHECK(std::fabs(dot(ax[k], ax[(k + 1) % 3])) < 1e-6);
-        }
-        std::vector<std::pair<std::uint32_t, int>> lanes;
-        lanes_under<W>(a, ref, lanes);
-        for (auto [b, i] : lanes)
-          for (int c = 0; c < 3; ++c)
-            for (int k = 0; k < 3; ++k) {
-              const double t = dot(ax[k], corner(a.blocks[b], i, c));
-              ++checked;
-              if (!(t >= fr.lo[k][slot] && t <= fr.hi[k][slot])) ++bad;
-            }
-      }
-    CHECK(bad == 0);
-    CHECK((checked > 0) == (!a.nodes.empty()));
+    const std::size_t checked = check_conservative<W>(bvh.arrays(), *f);
+    CHECK((checked > 0) == (!bvh.arrays().nodes.empty()));
+  }
+}
+
+TEST_CASE_TEMPLATE("closest frames: blocks not in leaf order (a loaded tree may be laid out so)", T, Width<4>, Width<8>) {
+  // The same tree with every leaf's blocks moved, alternately to the front and to the back of the block array, so
+  // no subtree's blocks are contiguous: the frames take the subtree walk instead of the block range, and must still
+  // be conservative, and answers still equal the naive scene's.
+  constexpr int W = T::value;
+  const Mesh mesh = test::sphere(50, 70, 1.5f, {0.5f, 2.0f, -1.0f}, 0.03f, 3);
+  const Scene built = build_bvh(mesh, W);
+  const BvhArrays<W>& a = bvh_of<W>(built).arrays();
+  struct Owned {
+    std::vector<WideNode<W>> nodes;
+    std::vector<TriangleBlock<W>> blocks;
+  };
+  auto own = std::make_shared<Owned>();
+  own->nodes.assign(a.nodes.begin(), a.nodes.end());
+  std::vector<std::pair<std::size_t, int>> leaves;  // (node, lane) in block order
+  for (std::size_t n = 0; n < own->nodes.size(); ++n)
+    for (int i = 0; i < W; ++i)
+      if (ChildRef::is_leaf(own->nodes[n].child[i])) leaves.push_back({n, i});
+  std::sort(leaves.begin(), leaves.end(), [&](auto x, auto y) {
+    return ChildRef::first_block(own->nodes[x.first].child[x.second]) <
+           ChildRef::first_block(own->nodes[y.first].child[y.second]);
+  });
+  std::vector<std::pair<std::size_t, int>> order;  // even leaves first, then odd leaves reversed
+  for (std::size_t k = 0; k < leaves.size(); k += 2) order.push_back(leaves[k]);
+  for (std::size_t k = leaves.size() % 2 == 0 ? leaves.size() - 1 : leaves.size() - 2; k < leaves.size(); k -= 2)
+    order.push_back(leaves[k]);
+  REQUIRE(order.size() == leaves.size());
+  for (auto [n, i] : order) {
+    const std::uint32_t r = own->nodes[n].child[i];
+    const std::uint32_t first = std::uint32_t(own->blocks.size());
+    for (std::uint32_t k = 0; k < ChildRef::block_count(r); ++k)
+      own->blocks.push_back(a.blocks[ChildRef::first_block(r) + k]);
+    own->nodes[n].child[i] = ChildRef::make_leaf(first, ChildRef::block_count(r));
+  }
+  BvhArrays<W> moved;
+  moved.nodes = own->nodes;
+  moved.blocks = own->blocks;
+  moved.owner = own;
+  moved.options = a.options;
+  const Scene scattered(std::make_shared<const BvhScene<W>>(mesh, moved));
+  const BvhScene<W>& bvh = bvh_of<W>(scattered);
+  REQUIRE(bvh.closest_frames() != nullptr);
+  CHECK(check_conservative<W>(bvh.arrays(), *bvh.closest_frames()) > 0);
+  const Scene naive = Scene::build(mesh, BuildOptions{.structure = Structure::naive});
+  const std::vector<Vec3> pts = test::random_points(11, 300, test::bounds(mesh), 0.1f);
+  for (std::size_t i = 0; i < pts.size(); ++i) {
+    CAPTURE(i);
+    const ClosestPoint got = scattered.closest_point(pts[i]), want = naive.closest_point(pts[i]);
+    CHECK(got.prim == want.prim);
+    CHECK(got.distance == want.distance);
   }
 }
 
