@@ -76,11 +76,13 @@ void check_memory_target(const std::string& name, const std::string& scene, int 
   record_check(name + " memory target", 3, misses, detail);
 }
 
-std::string add_mq_build(const std::string& scene, mq::Structure structure, int width, int threads, bool big) {
-  const std::string name = case_name("build", scene, "mq." + structure_label(structure, width), threads);
+std::string add_mq_build(const std::string& scene, mq::Structure structure, int width, int threads, bool big,
+                         mq::BuildQuality quality = mq::BuildQuality::standard) {
+  const std::string fast = quality == mq::BuildQuality::fast ? ".fast" : "";
+  const std::string name = case_name("build", scene, "mq." + structure_label(structure, width) + fast, threads);
   add_case(name, [=](benchmark::State& st) {
     const mq::Mesh& mesh = mq_mesh(scene);
-    const mq::BuildOptions opt{.structure = structure, .width = width, .threads = threads};
+    const mq::BuildOptions opt{.structure = structure, .width = width, .threads = threads, .quality = quality};
     std::optional<mq::Scene> built;
     if (first_time(name)) {  // once per case, not on every call the framework makes while sizing iterations
       if (!try_mq(st, [&] { built = mq::Scene::build(mesh, opt); })) return;
@@ -108,8 +110,10 @@ std::string add_mq_build(const std::string& scene, mq::Structure structure, int 
 
 #if MQB_HAVE_EMBREE
 std::string add_embree_build(const std::string& scene, EmbreeQuality quality, int threads) {
-  const std::string name =
-      case_name("build", scene, quality == EmbreeQuality::high ? "embree.high" : "embree.medium", threads);
+  const std::string name = case_name(
+      "build", scene,
+      quality == EmbreeQuality::high ? "embree.high" : quality == EmbreeQuality::low ? "embree.low" : "embree.medium",
+      threads);
   add_case(name, [=](benchmark::State& st) {
     const BenchMesh& mesh = bench_mesh(scene);
     prepare_embree_buffers(mesh);
@@ -146,6 +150,10 @@ void register_build_cases(const SceneCases& s) {
     if (!s.big) {
       const std::string eh = add_embree_build(s.scene, EmbreeQuality::high, t);
       add_ratio("build bvh8 vs embree high" + tag, b8, eh, 0);
+      // Fast builds (Morton order) against Embree's low quality (its Morton builder); no target.
+      const std::string f8 = add_mq_build(s.scene, Structure::bvh, 8, t, false, mq::BuildQuality::fast);
+      const std::string el = add_embree_build(s.scene, EmbreeQuality::low, t);
+      add_ratio("build bvh8 fast vs embree low" + tag, f8, el, 0);
     }
 #endif
   }

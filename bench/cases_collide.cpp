@@ -65,14 +65,17 @@ const std::vector<mq::PrimPair>& fcl_pairs(const std::string& scene) {
 }
 #endif
 
-std::string add_mq_collide(const std::string& scene, int width, int threads, bool with_build) {
+std::string add_mq_collide(const std::string& scene, int width, int threads, bool with_build,
+                           mq::BuildQuality quality = mq::BuildQuality::standard) {
+  const std::string fast = quality == mq::BuildQuality::fast ? ".fast" : "";
   const std::string name =
-      case_name(with_build ? "build+collide" : "collide", scene, "mq.bvh" + std::to_string(width), threads);
+      case_name(with_build ? "build+collide" : "collide", scene, "mq.bvh" + std::to_string(width) + fast, threads);
   add_case(name, [=](benchmark::State& st) {
     const mq::Mesh& mesh = mq_mesh(scene);
     const mq::Transform t = overlap_transform(bench_mesh(scene));
     const mq::QueryOptions opt{.threads = threads};
-    const mq::BuildOptions bopt{.structure = mq::Structure::bvh, .width = width, .threads = threads};
+    const mq::BuildOptions bopt{.structure = mq::Structure::bvh, .width = width, .threads = threads,
+                                .quality = quality};
     std::vector<mq::PrimPair> pairs;
     const MqScene& ms = mq_scene(scene, mq::Structure::bvh, width);
     if (!ms.scene) return st.SkipWithError(("meshquery: " + ms.error).c_str());
@@ -130,12 +133,23 @@ void register_collide_cases(const SceneCases& s) {
   for (bool with_build : {false, true}) {
     const std::string m8 = add_mq_collide(sc, 8, 1, with_build);
     const std::string m4 = add_mq_collide(sc, 4, 1, with_build);
+    // Build + collide with the fast (Morton-order) build, the one meant for a query run once per build: the
+    // target row. The standard (binned SAH) build's rows stay for comparison, without a target (bench/NOTES.md).
+    std::string f8, f4;
+    if (with_build) {
+      f8 = add_mq_collide(sc, 8, 1, true, mq::BuildQuality::fast);
+      f4 = add_mq_collide(sc, 4, 1, true, mq::BuildQuality::fast);
+    }
 #if MQB_HAVE_FCL
     const std::string f = add_fcl_collide(sc, with_build);
     const std::string what = with_build ? "build+collide" : "collide";
-    const double target = with_build ? 20 : 3;
+    const double target = with_build ? 0 : 3;
     add_ratio(what + " bvh8 vs FCL OBBRSS, " + sc + " t1", m8, f, target);
     add_ratio(what + " bvh4 vs FCL OBBRSS, " + sc + " t1", m4, f, target);
+    if (with_build) {
+      add_ratio("build+collide bvh8 fast build vs FCL OBBRSS, " + sc + " t1", f8, f, 20);
+      add_ratio("build+collide bvh4 fast build vs FCL OBBRSS, " + sc + " t1", f4, f, 20);
+    }
 #endif
   }
   const std::vector<int> ts = thread_counts();

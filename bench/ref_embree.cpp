@@ -126,6 +126,12 @@ struct EmbreeRef::Impl {
   const BenchMesh* mesh = nullptr;
 };
 
+namespace {
+RTCBuildQuality embree_quality(EmbreeQuality q) {
+  return q == EmbreeQuality::high ? RTC_BUILD_QUALITY_HIGH : q == EmbreeQuality::low ? RTC_BUILD_QUALITY_LOW : RTC_BUILD_QUALITY_MEDIUM;
+}
+}  // namespace
+
 EmbreeRef::EmbreeRef(const BenchMesh& mesh, EmbreeQuality quality, bool robust, int threads)
     : impl_(std::make_unique<Impl>()) {
   impl_->mesh = &mesh;
@@ -133,9 +139,9 @@ EmbreeRef::EmbreeRef(const BenchMesh& mesh, EmbreeQuality quality, bool robust, 
   in_arena(threads, [&] {
     RTCScene scene = rtcNewScene(device());
     rtcSetSceneFlags(scene, robust ? RTC_SCENE_FLAG_ROBUST : RTC_SCENE_FLAG_NONE);
-    rtcSetSceneBuildQuality(scene, quality == EmbreeQuality::high ? RTC_BUILD_QUALITY_HIGH : RTC_BUILD_QUALITY_MEDIUM);
+    rtcSetSceneBuildQuality(scene, embree_quality(quality));
     RTCGeometry geom = rtcNewGeometry(device(), RTC_GEOMETRY_TYPE_TRIANGLE);
-    rtcSetGeometryBuildQuality(geom, quality == EmbreeQuality::high ? RTC_BUILD_QUALITY_HIGH : RTC_BUILD_QUALITY_MEDIUM);
+    rtcSetGeometryBuildQuality(geom, embree_quality(quality));
     const SharedBuffers& buffers = shared_buffers(mesh);
     rtcSetSharedGeometryBuffer(geom, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3, buffers.vertices.data(), 0,
                                3 * sizeof(float), mesh.positions.size());

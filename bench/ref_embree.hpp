@@ -11,7 +11,7 @@
 
 namespace mqb {
 
-enum class EmbreeQuality { medium, high };
+enum class EmbreeQuality { low, medium, high };
 
 /// One Embree scene holding one triangle geometry (the bench mesh, same prim ids).
 /// Makes (once per mesh, kept for the run) the padded vertex and index arrays every EmbreeRef of `mesh` shares with

@@ -7,6 +7,7 @@
 #include <cmath>
 #include <cstring>
 #include <limits>
+#include <string>
 #include <type_traits>
 #include <vector>
 
@@ -225,6 +226,44 @@ TEST_CASE_TEMPLATE("bvh build: options (bins, leaf sizes, costs)", WT, std::inte
   check_tree<W>(soup, big);
   const auto scene = build_bvh<W>(soup, big);
   CHECK(scene->stats().leaf_size_histogram.size() == 65);
+}
+
+TEST_CASE_TEMPLATE("bvh build: fast (Morton-order) builds keep every invariant", WT, std::integral_constant<int, 4>,
+                   std::integral_constant<int, 8>) {
+  constexpr int W = WT::value;
+  BuildOptions fast;
+  fast.quality = BuildQuality::fast;
+  for (const auto& [name, mesh] : test::standard_meshes(true)) {
+    CAPTURE(name);
+    check_tree<W>(mesh, fast);
+  }
+  for (int leaf : {1, W, 13, 64}) {
+    CAPTURE(leaf);
+    fast.max_leaf_size = leaf;
+    check_tree<W>(test::random_soup(12, 3000), fast);
+    check_tree<W>(test::duplicates(3000), fast);  // one Morton code: middle splits only
+  }
+  // Deterministic across thread counts (the sort and the parallel subtree tasks).
+  BuildOptions one, two;
+  one.quality = two.quality = BuildQuality::fast;
+  one.threads = 1;
+  two.threads = 2;
+  for (const Mesh& mesh : {test::random_soup(13, 60000, 1.0f, {}, 0.02f), test::sphere(120, 120, 1.0f, {}, 0.02f, 4)}) {
+    const auto a = build_bvh<W>(mesh, one), b = build_bvh<W>(mesh, two), c = build_bvh<W>(mesh, two);
+    CHECK(same_tree(*a, *b));
+    CHECK(same_tree(*b, *c));
+    CHECK_FALSE(same_tree(*a, *build_bvh<W>(mesh, BuildOptions{})));  // a different build indeed
+  }
+}
+
+TEST_CASE("bvh build: quality names and validation") {
+  CHECK(std::string(to_string(BuildQuality::fast)) == "fast");
+  CHECK(parse_build_quality("standard") == BuildQuality::standard);
+  CHECK(parse_build_quality("fast") == BuildQuality::fast);
+  CHECK_THROWS_AS(parse_build_quality("quick"), Error);
+  BuildOptions bad;
+  bad.quality = static_cast<BuildQuality>(7);
+  CHECK_THROWS_AS(bad.validate(), Error);
 }
 
 TEST_CASE_TEMPLATE("bvh build: tiny scenes", WT, std::integral_constant<int, 4>, std::integral_constant<int, 8>) {

@@ -69,6 +69,10 @@ last_json '"command":"build"' '"count":3' '"build_seconds":' '"threads":1'
 [ -s quad.tree ] || fail "build wrote no tree"
 run 0 info quad.tree
 last_json '"command":"info"' '"kind":"tree"' '"width":4' '"triangles":3' '"load_seconds":' '"validation":"integrity"'
+run 0 build quad.off -o fast.tree --quality fast
+last_json '"command":"build"' '"quality":"fast"'
+run 0 info fast.tree
+last_json '"command":"info"' '"kind":"tree"' '"quality":"fast"'
 run 0 info quad.tree --validate full
 last_json '"command":"info"' '"kind":"tree"' '"validation":"full"'
 run 2 info quad.tree --validate paranoid
@@ -170,6 +174,7 @@ run 2 frobnicate
 run 2 trace quad.tree -o x.bin
 run 2 build quad.off -o y.tree --width 5
 run 2 build quad.off -o y.tree --bins 1
+run 2 build quad.off -o y.tree --quality quick
 run 2 trace quad.tree --rays rays.bin -o x.bin --kernel warp
 run 2 trace quad.tree --rays rays.bin -o x.bin --structure naive
 run 2 render -o r.png --size 12

@@ -1,4 +1,4 @@
-// Every structure (naive, bbox, bvh4, bvh8, kdtree) answers every query like the naive baseline, ray by ray and
+// Every structure (naive, bbox, bvh4, bvh8, kdtree; the BVHs also from fast builds) answers every query like the naive baseline, ray by ray and
 // point by point, on the standard test scenes (including the degenerate and hostile ones).
 #include <doctest/doctest.h>
 
@@ -40,7 +40,7 @@ TEST_CASE("cross-structure: rays and closest points equal the naive baseline on 
     const std::vector<Vec3> points = test::random_points(18, 100, box);
     const float scale = box.is_empty() ? 1.0f : length(box.extent()) + length(box.hi);
     const Scene naive = Scene::build(mesh, {.structure = Structure::naive});
-    for (const auto& config : test::all_structures()) {
+    for (const auto& config : test::all_structures_and_fast_builds()) {
       CAPTURE(config.name);
       const Scene scene = Scene::build(mesh, config.options);
       int ray_mismatches = 0, occlusion_mismatches = 0, point_mismatches = 0;

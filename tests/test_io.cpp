@@ -388,6 +388,34 @@ TEST_CASE("io: structurally invalid trees with valid checksums are rejected") {
     h.node_width = 16;
     std::memcpy(b.data(), &h, sizeof(h));
   }, "width", structural);
+  damaged([&](Bytes& b) {
+    tf::FileHeader h = header_of(b);
+    h.build_quality = 2;
+    std::memcpy(b.data(), &h, sizeof(h));
+  }, "unknown build quality 2", structural);
+}
+
+TEST_CASE("io: a fast (Morton-order) build round-trips with its quality") {
+  const mq::Mesh mesh = mq::test::random_soup(8, 2000);
+  const mq::Scene fast = mq::Scene::build(mesh, {.structure = mq::Structure::bvh, .width = 8,
+                                                 .quality = mq::BuildQuality::fast});
+  const fs::path path = scratch("fast.tree");
+  mq::save_scene(fast, path.string());
+  CHECK(mq::read_tree_info(path.string()).options.quality == mq::BuildQuality::fast);
+  CHECK(mq::read_tree_info(path.string()).options.bins == 16);
+  const std::vector<mq::Ray> rays = mq::test::random_rays(3, 300, mq::test::bounds(mesh));
+  for (mq::LoadMode mode : {mq::LoadMode::mmap, mq::LoadMode::memory}) {
+    // The full proof too: a fast tree's bounds and leaves are as exact as a standard one's.
+    const mq::Scene loaded = mq::load_scene(path.string(), {.mode = mode, .validation = mq::Validation::full});
+    CHECK(same_bytes(arrays_of<8>(loaded).nodes, arrays_of<8>(fast).nodes));
+    CHECK(same_bytes(arrays_of<8>(loaded).blocks, arrays_of<8>(fast).blocks));
+    CHECK(mq::serialize_scene(loaded) == mq::serialize_scene(fast));
+    for (const mq::Ray& r : rays) CHECK(loaded.intersect(r).prim == fast.intersect(r).prim);
+  }
+  // A standard build records quality 0.
+  const fs::path std_path = scratch("standard.tree");
+  mq::save_scene(mq::Scene::build(mesh), std_path.string());
+  CHECK(mq::read_tree_info(std_path.string()).options.quality == mq::BuildQuality::standard);
 }
 
 TEST_CASE("io: a failed load leaves the previous scene untouched") {

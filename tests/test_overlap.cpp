@@ -95,6 +95,12 @@ TEST_CASE_TEMPLATE("overlap: collide equals brute force pair by pair", T, Width<
         CHECK(collide(sa, sb, x) == want);
         CHECK(intersects(sa, sb, x) == !want.empty());
       }
+      // Fast (Morton-order) builds, alone and against a standard build.
+      const BuildOptions fast{.structure = Structure::bvh, .width = T::value, .quality = BuildQuality::fast};
+      const Scene fa = Scene::build(a, fast), fb = Scene::build(b, fast);
+      CHECK(collide(fa, fb, x) == want);
+      CHECK(collide(fa, bvh(b, 8), x) == want);
+      CHECK(intersects(fa, fb, x) == !want.empty());
     }
   }
 }

@@ -41,12 +41,28 @@ Kernel parse_kernel(const std::string& name) {
   throw Error("unknown kernel '" + name + "' (expected auto, single, packet8 or packet16)");
 }
 
+const char* to_string(BuildQuality q) {
+  switch (q) {
+    case BuildQuality::standard: return "standard";
+    case BuildQuality::fast: return "fast";
+  }
+  return "unknown";
+}
+
+BuildQuality parse_build_quality(const std::string& name) {
+  for (BuildQuality q : {BuildQuality::standard, BuildQuality::fast})
+    if (name == to_string(q)) return q;
+  throw Error("unknown build quality '" + name + "' (expected standard or fast)");
+}
+
 void BuildOptions::validate() const {
   if (structure == Structure::bvh && width != 4 && width != 8)
     throw Error("build: width must be 4 or 8, got " + std::to_string(width));
   if (max_leaf_size < 1 || max_leaf_size > 64)
     throw Error("build: max_leaf_size must be in 1..64, got " + std::to_string(max_leaf_size));
   if (bins < 2 || bins > 32) throw Error("build: bins must be in 2..32, got " + std::to_string(bins));
+  if (quality != BuildQuality::standard && quality != BuildQuality::fast)
+    throw Error("build: unknown quality " + std::to_string(static_cast<int>(quality)));
   if (threads < 0) throw Error("build: threads must be >= 0 (0 = all), got " + std::to_string(threads));
   if (!(traversal_cost > 0.0f) || !(intersection_cost > 0.0f) || traversal_cost == inf || intersection_cost == inf)
     throw Error("build: traversal_cost and intersection_cost must be positive and finite");

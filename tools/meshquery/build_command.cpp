@@ -1,4 +1,5 @@
-// meshquery build MESH -o TREE [--width 4|8] [--leaf-size N] [--bins B] [--structure bvh|kdtree] [--threads N]
+// meshquery build MESH -o TREE [--width 4|8] [--leaf-size N] [--bins B] [--structure bvh|kdtree]
+//                 [--quality standard|fast] [--threads N]
 #include <cstdio>
 #include <memory>
 
@@ -8,7 +9,7 @@ namespace mqcli {
 namespace {
 
 struct BuildArgs {
-  std::string mesh, output, structure = "bvh";
+  std::string mesh, output, structure = "bvh", quality = "standard";
   int width = 8, leaf_size = mq::BuildOptions{}.max_leaf_size, bins = 16, threads = 0;
 };
 
@@ -18,6 +19,7 @@ void run_build(const BuildArgs& a) {
   options.width = a.width;
   options.max_leaf_size = a.leaf_size;
   options.bins = a.bins;
+  options.quality = mq::parse_build_quality(a.quality);
   options.threads = a.threads;
   try {
     options.validate();
@@ -43,6 +45,7 @@ void run_build(const BuildArgs& a) {
       .add("threads", resolved_threads(a.threads))
       .add("import_seconds", import_seconds)
       .add("structure", mq::to_string(st.structure))
+      .add("quality", mq::to_string(options.quality))
       .add("width", st.width)
       .add("nodes", st.nodes)
       .add("leaves", st.leaves)
@@ -64,6 +67,8 @@ void add_build_command(CLI::App& app) {
   cmd->add_option("--leaf-size", args->leaf_size, "most triangles per leaf (1..64)")->check(CLI::Range(1, 64));
   cmd->add_option("--bins", args->bins, "SAH bins per axis (2..32)")->check(CLI::Range(2, 32));
   cmd->add_option("--structure", args->structure, "bvh or kdtree")->check(CLI::IsMember({"bvh", "kdtree"}));
+  cmd->add_option("--quality", args->quality, "BVH build: standard (binned SAH) or fast (Morton order)")
+      ->check(CLI::IsMember({"standard", "fast"}));
   add_threads_option(*cmd, args->threads);
   cmd->callback([args] { run_build(*args); });
 }

@@ -28,8 +28,9 @@ void info_tree(const std::string& path, mq::Validation validation) {
   std::printf("  structure %s, width %d, %llu triangles, %llu vertices, triangle hash %016llx\n",
               mq::to_string(h.structure), h.width, static_cast<unsigned long long>(h.triangles),
               static_cast<unsigned long long>(h.vertices), static_cast<unsigned long long>(h.triangle_hash));
-  std::printf("  built with leaf size %d, %d bins in %.3f s; %llu nodes, %llu leaves, depth %d, SAH cost %.3f\n",
-              h.options.max_leaf_size, h.options.bins, h.build_seconds, static_cast<unsigned long long>(st.nodes),
+  std::printf("  built (%s) with leaf size %d, %d bins in %.3f s; %llu nodes, %llu leaves, depth %d, SAH cost %.3f\n",
+              mq::to_string(h.options.quality), h.options.max_leaf_size, h.options.bins, h.build_seconds,
+              static_cast<unsigned long long>(st.nodes),
               static_cast<unsigned long long>(st.leaves), st.depth, st.sah_cost);
   std::printf("  leaf sizes:");
   for (std::size_t k = 0; k < st.leaf_size_histogram.size(); ++k)
@@ -45,6 +46,7 @@ void info_tree(const std::string& path, mq::Validation validation) {
   r.add("leaves", st.leaves).add("depth", st.depth).add("sah_cost", st.sah_cost).add("bytes", st.bytes);
   r.add("bytes_per_triangle", st.bytes_per_triangle).add("file_bytes", h.file_bytes);
   r.add("build_seconds", h.build_seconds).add("leaf_size", h.options.max_leaf_size).add("bins", h.options.bins);
+  r.add("quality", mq::to_string(h.options.quality));
   r.add_hex("triangle_hash", h.triangle_hash);
   r.print();
 }

@@ -20,6 +20,19 @@ const char* to_string(Structure s);
 /// Parses a structure name; throws mq::Error naming the valid choices.
 Structure parse_structure(const std::string& name);
 
+/// How a BVH is built (other structures ignore it).
+enum class BuildQuality : std::uint8_t {
+  standard = 0,  ///< binned SAH (the default): the fastest trees to trace
+  fast = 1,      ///< Morton order: centroids sorted along a Z-order curve, split at the highest differing bit
+                 ///< (Lauterbach et al. 2009, "Fast BVH Construction on GPUs"). Several times quicker to build;
+                 ///< the trees trace rays slower, and suit queries run once per build (e.g. collide after a move)
+};
+
+/// "standard", "fast".
+const char* to_string(BuildQuality q);
+/// Parses a quality name; throws mq::Error naming the valid choices.
+BuildQuality parse_build_quality(const std::string& name);
+
 /// Build settings. Defaults are the tuned ones; validate() rejects out-of-range values with an mq::Error.
 struct BuildOptions {
   Structure structure = Structure::bvh;
@@ -29,6 +42,7 @@ struct BuildOptions {
   int threads = 0;            ///< 0: all hardware threads; the tree is bitwise identical for any count
   float traversal_cost = 1.0f;     ///< SAH cost of visiting a node, relative to...
   float intersection_cost = 1.0f;  ///< ...the cost of intersecting up to 8 triangles of a leaf (any width)
+  BuildQuality quality = BuildQuality::standard;  ///< BVH only; fast builds ignore bins and the two costs
 
   /// Throws mq::Error when a field is out of range.
   void validate() const;

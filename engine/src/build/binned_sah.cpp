@@ -5,7 +5,9 @@
 #include <limits>
 
 #include "build/executor.hpp"
+#include "build/morton_order.hpp"
 #include "build/sah_bins.hpp"
+#include "simd/vfloat.hpp"
 
 namespace mq::detail {
 
@@ -14,6 +16,10 @@ void BinnedSah::plan(BuildRange& r) const {
   const std::size_t n = r.size();
   if (n == 1) return;
   const bool may_leaf = n <= static_cast<std::size_t>(p_.max_leaf_size);
+  if (p_.morton_codes) {
+    if (!may_leaf) r.split.kind = Split::ordered;
+    return;
+  }
   // One block, and a node visit costing at least a block: no split can beat the leaf (split cost >= C_t).
   if (may_leaf && blocks(n) == 1.0 && p_.traversal_cost >= p_.intersection_cost) return;
   Split best;
@@ -36,6 +42,10 @@ void BinnedSah::split(const BuildRange& r, BuildRange& left, BuildRange& right) 
     const bool exact = r.split.exact_boxes;
     mid = partition(r, left.cbox, right.cbox, exact ? nullptr : &left.box, exact ? nullptr : &right.box);
     if (exact) left.box = r.split.left, right.box = r.split.right;
+  } else if (r.split.kind == Split::ordered) {
+    mid = morton_split(p_.morton_codes, r.begin, r.end);
+    left.box = box_of(r.begin, mid);
+    right.box = box_of(mid, r.end);
   } else {
     mid = median_split(r);
     bounds(r.begin, mid, left.box, left.cbox);
@@ -115,6 +125,24 @@ std::size_t BinnedSah::median_split(const BuildRange& r) const {
     return cx < cy || (cx == cy && x.id() < y.id());
   });
   return mid;
+}
+
+BuildBox BinnedSah::box_of(std::size_t begin, std::size_t end) const {
+  using V = simd::vfloat<4>;
+  // Two accumulator pairs: independent min/max chains. Lane 3 (id bits in lo, 0 in hi) is never read.
+  V lo0(inf), hi0(-inf), lo1(inf), hi1(-inf);
+  std::size_t i = begin;
+  for (; i + 2 <= end; i += 2) {
+    lo0 = simd::min<4>(lo0, simd::load<4>(refs_[i].box.lo)), hi0 = simd::max<4>(hi0, simd::load<4>(refs_[i].box.hi));
+    lo1 = simd::min<4>(lo1, simd::load<4>(refs_[i + 1].box.lo));
+    hi1 = simd::max<4>(hi1, simd::load<4>(refs_[i + 1].box.hi));
+  }
+  if (i < end)
+    lo0 = simd::min<4>(lo0, simd::load<4>(refs_[i].box.lo)), hi0 = simd::max<4>(hi0, simd::load<4>(refs_[i].box.hi));
+  BuildBox b;
+  simd::store<4>(b.lo, simd::min<4>(lo0, lo1));
+  simd::store<4>(b.hi, simd::max<4>(hi0, hi1));
+  return b;
 }
 
 void BinnedSah::bounds(std::size_t begin, std::size_t end, BuildBox& box, BuildBox& cbox) const {

@@ -16,12 +16,17 @@ struct SahParams {
   int block_width = 8;      ///< leaf cost counts ceil(n / block_width) triangle blocks; a power of two
   double traversal_cost = 1.0;
   double intersection_cost = 1.0;  ///< per triangle block
+  /// Fast builds (BuildQuality::fast): the references' Morton codes, the references sorted by them
+  /// (sort_by_morton). Then every range that does not fit a leaf splits where its codes' highest differing bit
+  /// flips (Split::ordered), nothing is binned or moved, and bins and costs are unused.
+  const std::uint32_t* morton_codes = nullptr;
 };
 
-/// How a range splits: not at all (a leaf), at an SAH plane (buckets 0..bin of `axis` go left), or at the object
-/// median (all centroids coincide, or the range lies deeper than max_sah_depth: this bounds the depth).
+/// How a range splits: not at all (a leaf), at an SAH plane (buckets 0..bin of `axis` go left), at the object
+/// median (all centroids coincide, or the range lies deeper than max_sah_depth: this bounds the depth), or, in a fast
+/// build, at the Morton split of the already sorted range (ordered).
 struct Split {
-  enum Kind { leaf, sah, median } kind = leaf;
+  enum Kind { leaf, sah, median, ordered } kind = leaf;
   int axis = 0;
   int bin = 0;
   /// sah: false when the plane was chosen from a sample of the range (see bin_stride); then `left` and `right`
@@ -67,6 +72,8 @@ class BinnedSah {
                         BuildBox* rbox = nullptr) const;
   std::size_t median_split(const BuildRange& r) const;
   void bounds(std::size_t begin, std::size_t end, BuildBox& box, BuildBox& cbox) const;
+  /// The union of the boxes of refs [begin, end) (fast builds need no centroid box).
+  BuildBox box_of(std::size_t begin, std::size_t end) const;
 
   PrimRef* refs_;
   SahParams p_;

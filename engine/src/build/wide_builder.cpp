@@ -7,6 +7,7 @@
 
 #include "build/executor.hpp"
 #include "build/local_tree.hpp"
+#include "build/morton_order.hpp"
 #include "simd/vfloat.hpp"
 
 namespace mq::detail {
@@ -189,11 +190,17 @@ void fill_block(TriangleBlock<W>& b, const Mesh& mesh, const PrimRef* refs, std:
 }  // namespace
 
 template <int W>
-WideBvh<W> build_wide_bvh(PrimRefs input, const Mesh& mesh, const SahParams& params) {
+WideBvh<W> build_wide_bvh(PrimRefs input, const Mesh& mesh, const SahParams& params, bool fast) {
   WideBvh<W> out;
   LargeVector<PrimRef>& refs = input.refs;
   if (refs.empty()) return out;
-  const BinnedSah sah(refs.data(), params);
+  std::vector<std::uint32_t> morton_codes;
+  SahParams plan_params = params;
+  if (fast) {
+    morton_codes = sort_by_morton(refs.data(), refs.size(), input.centroid_bounds);
+    plan_params.morton_codes = morton_codes.data();
+  }
+  const BinnedSah sah(refs.data(), plan_params);
   BuildRange root;
   root.begin = 0;
   root.end = refs.size();
@@ -271,7 +278,7 @@ WideBvh<W> build_wide_bvh(PrimRefs input, const Mesh& mesh, const SahParams& par
   return out;
 }
 
-template WideBvh<4> build_wide_bvh<4>(PrimRefs, const Mesh&, const SahParams&);
-template WideBvh<8> build_wide_bvh<8>(PrimRefs, const Mesh&, const SahParams&);
+template WideBvh<4> build_wide_bvh<4>(PrimRefs, const Mesh&, const SahParams&, bool);
+template WideBvh<8> build_wide_bvh<8>(PrimRefs, const Mesh&, const SahParams&, bool);
 
 }  // namespace mq::detail

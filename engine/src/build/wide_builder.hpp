@@ -27,7 +27,10 @@ struct WideBvh {
 /// Parallel through executor.hpp (call inside with_threads): big children become parallel tasks that build into
 /// their own arrays, spliced in lane order afterwards, so the tree is bitwise identical for any thread count.
 /// Throws mq::Error when the block count exceeds the ChildRef encoding.
+/// `fast`: a Morton-order build (BuildQuality::fast): the references are sorted by the Morton codes of their
+/// centroids and every range splits at its codes' highest differing bit (sort_by_morton, morton_split); the same
+/// collapse, leaves and blocks.
 template <int W>
-WideBvh<W> build_wide_bvh(PrimRefs refs, const Mesh& mesh, const SahParams& params);
+WideBvh<W> build_wide_bvh(PrimRefs refs, const Mesh& mesh, const SahParams& params, bool fast = false);
 
 }  // namespace mq::detail

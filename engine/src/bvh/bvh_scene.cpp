@@ -77,7 +77,7 @@ std::shared_ptr<const BvhScene<W>> BvhScene<W>::build(Mesh mesh, const BuildOpti
     params.block_width = 8;
     params.traversal_cost = options.traversal_cost;
     params.intersection_cost = options.intersection_cost;
-    storage->bvh = build_wide_bvh<W>(compute_prim_refs(mesh), mesh, params);
+    storage->bvh = build_wide_bvh<W>(compute_prim_refs(mesh), mesh, params, options.quality == BuildQuality::fast);
   });
   BvhArrays<W> arrays;
   arrays.nodes = storage->bvh.nodes;

@@ -44,7 +44,7 @@ struct FileHeader {
   std::uint8_t structure;          //  24  mq::Structure
   std::uint8_t node_width;         //  25  BVH node width (4, 8); 0 for the other structures
   std::uint8_t block_width;        //  26  leaf triangle-block width, 0 when there are no blocks
-  std::uint8_t reserved0;          //  27  0
+  std::uint8_t build_quality;      //  27  mq::BuildQuality (0 standard, 1 fast; 0 for the other structures)
   std::uint32_t reserved1;         //  28  0
   std::uint64_t triangle_count;    //  32
   std::uint64_t vertex_count;      //  40

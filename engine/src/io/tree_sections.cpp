@@ -58,6 +58,9 @@ FileHeader check_header(std::span<const std::byte> bytes, std::uint64_t file_siz
                                           n2s(h.file_bytes));
   if (h.section_count > tf::max_sections) r.fail("section count " + n2s(h.section_count) + " > 8");
   if (h.structure > static_cast<std::uint8_t>(Structure::kdtree)) r.fail("unknown structure " + n2s(h.structure));
+  if (h.build_quality > static_cast<std::uint8_t>(BuildQuality::fast) ||
+      (h.build_quality != 0 && h.structure != static_cast<std::uint8_t>(Structure::bvh)))
+    r.fail("unknown build quality " + n2s(h.build_quality) + " (at offset 27)");
   return h;
 }
 
@@ -69,6 +72,7 @@ BuildOptions options_of(const FileHeader& h) {
   o.bins = static_cast<int>(h.bins);
   o.traversal_cost = h.traversal_cost;
   o.intersection_cost = h.intersection_cost;
+  o.quality = static_cast<BuildQuality>(h.build_quality);
   return o;
 }
 

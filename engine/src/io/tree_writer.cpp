@@ -34,6 +34,7 @@ void fill_build_settings(FileHeader& h, const BuildOptions& o) {
   h.bins = static_cast<std::uint32_t>(o.bins);
   h.traversal_cost = o.traversal_cost;
   h.intersection_cost = o.intersection_cost;
+  h.build_quality = o.structure == Structure::bvh ? static_cast<std::uint8_t>(o.quality) : 0;
   h.build_seconds = 0.0;
 }
 
