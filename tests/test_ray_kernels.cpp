@@ -77,7 +77,7 @@ std::vector<Hit> check_all_kernels(const Scene& scene, const std::vector<Ray>& r
 
   auto report = [&](const char* kernel, std::size_t i, const Hit& got) {
     const Ray& r = rays[i];
-    INFO(kernel << " ray " << i << " o=(" << r.origin.x << "," << r.origin.y << "," << r.origin.z << ") d=("
+    INFO(std::string(kernel) << " ray " << i << " o=(" << r.origin.x << "," << r.origin.y << "," << r.origin.z << ") d=("
                 << r.direction.x << "," << r.direction.y << "," << r.direction.z << ") [" << r.tmin << ","
                 << r.tmax << "] expected prim " << ref[i].prim << " t " << ref[i].t << " got prim " << got.prim
                 << " t " << got.t);
@@ -356,6 +356,30 @@ TEST_CASE_TEMPLATE("ray kernels: invalid rays miss, also mixed into packets", T,
   const std::vector<Hit> ref = check_all_kernels<T::W>(scene, rays);
   for (std::size_t i = 0; i < rays.size(); i += 3)
     if ((i / 3) % 10 != 8) CHECK(!ref[i].is_hit());
+}
+
+TEST_CASE_TEMPLATE("ray kernels: negative tmin (hits behind the origin), also mixed into packets", T, Width<4>,
+                   Width<8>) {
+  // The fast box form assumes tmin >= 0 (its widening is one multiply); a ray with tmin < 0 takes the robust form
+  // and must still find hits at negative t, in every kernel. -0 is >= 0 and stays on the fast form.
+  const Mesh mesh = test::sphere(12, 18, 1.0f, {}, 0.05f, 5);
+  const Scene scene = build_bvh<T::W>(mesh);
+  std::vector<Ray> rays = test::camera_rays(test::bounds(mesh), 16, 16);
+  const std::vector<Ray> inner = test::random_rays(21, 200, Aabb{{-0.3f, -0.3f, -0.3f}, {0.3f, 0.3f, 0.3f}});
+  rays.insert(rays.end(), inner.begin(), inner.end());
+  for (std::size_t i = 0; i < rays.size(); ++i) {
+    switch (i % 5) {
+      case 0: rays[i].tmin = -inf; break;
+      case 1: rays[i].tmin = -0.5f; break;
+      case 2: rays[i].tmin = -0.0f; break;
+      case 3: rays[i].tmin = -1e30f, rays[i].tmax = -1e-3f; break;  // only behind the origin
+      default: break;                                                 // tmin = 0
+    }
+  }
+  const std::vector<Hit> ref = check_all_kernels<T::W>(scene, rays);
+  std::size_t behind = 0;
+  for (const Hit& h : ref) behind += h.is_hit() && h.t < 0.0f;
+  CHECK(behind > 0);
 }
 
 TEST_CASE_TEMPLATE("ray kernels: tiny scenes and coincident triangles", T, Width<4>, Width<8>) {

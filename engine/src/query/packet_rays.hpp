@@ -53,7 +53,8 @@ void setup(std::span<const Ray> rays, PacketRays<P>& pk, std::uint32_t& valid, s
   const vf big(inf), zero(0.0f), eps(node_widen), limit(1e37f);
   for (int c = 0; c < PacketRays<P>::C; ++c) {
     vmask<L> ok = load<L>(in[6] + c * L) <= load<L>(in[7] + c * L);  // tmin <= tmax, neither NaN
-    vmask<L> nonzero = vf(0.0f) != vf(0.0f), some_rdir = nonzero, fast = ok;
+    // The fast form also needs tmin >= 0 (NodeRay::robust): its single-ray box test widens by one multiply.
+    vmask<L> nonzero = vf(0.0f) != vf(0.0f), some_rdir = nonzero, fast = ok & (load<L>(in[6] + c * L) >= zero);
     for (int k = 0; k < 3; ++k) {
       const vf o = load<L>(in[k] + c * L), d = load<L>(in[3 + k] + c * L);
       pk.org[k][c] = o;

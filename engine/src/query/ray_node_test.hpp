@@ -30,7 +30,9 @@
 
 namespace mq::detail {
 
-/// Scalar per-ray constants of the box test. `robust` selects the subtract-then-multiply form.
+/// Scalar per-ray constants of the box test. `robust` selects the subtract-then-multiply form: for rays the
+/// fast (FMA) form cannot represent, and for tmin < 0 (the fast form widens tnear / tfar by one multiply, which
+/// relies on tnear >= 0).
 struct NodeRay {
   alignas(16) float org[4];
   alignas(16) float rdir[4];
@@ -45,6 +47,21 @@ struct NodeRay {
 
 /// Relative widening of tnear / tfar (8 ulp of 1.0).
 inline constexpr float node_widen = 1.0f / (1 << 20);
+
+/// The plane offsets of each direction octant (bit k of the row = the sign bit of d_k): near_off[0..2] then
+/// far_off[0..2], in floats inside a WideNode<W>. A non-negative direction enters through lo and leaves through
+/// hi; lo_x = 0, lo_y = W, lo_z = 2W, hi_x = 3W, ... One row load per ray instead of per-axis selects.
+template <int W>
+inline constexpr std::array<std::array<int, 6>, 8> plane_offsets = [] {
+  std::array<std::array<int, 6>, 8> t{};
+  for (int o = 0; o < 8; ++o)
+    for (int k = 0; k < 3; ++k) {
+      const bool nk = (o >> k) & 1;
+      t[o][k] = (nk ? 3 + k : k) * W;
+      t[o][3 + k] = (nk ? k : 3 + k) * W;
+    }
+  return t;
+}();
 
 /// Precomputes NodeRay for node width W (one 4-lane division for the three 1/d).
 template <int W>
@@ -64,23 +81,12 @@ inline NodeRay make_node_ray(const Ray& r) {
   const std::uint32_t finite_rdir = simd::movemask<4>(simd::abs<4>(rdir) < v4(inf)) & 7u;
   const std::uint32_t c_ok = simd::movemask<4>(simd::abs<4>(c) + (pad + pad) < v4(1e37f)) & 7u;
   const std::uint32_t neg = simd::sign_bits<4>(d) & 7u;  // sign bits, -0 included
-  // Octant: a non-negative direction enters through lo and leaves through hi. Offsets: lo_x = 0, lo_y = W,
-  // lo_z = 2W, hi_x = 3W, ...; one table row per octant.
-  static constexpr auto offsets = [] {
-    std::array<std::array<int, 6>, 8> t{};
-    for (int o = 0; o < 8; ++o)
-      for (int k = 0; k < 3; ++k) {
-        const bool nk = (o >> k) & 1;
-        t[o][k] = (nk ? 3 + k : k) * W;
-        t[o][3 + k] = (nk ? k : 3 + k) * W;
-      }
-    return t;
-  }();
+  const std::array<int, 6>& off = plane_offsets<W>[neg];
   for (int k = 0; k < 3; ++k) {
-    n.near_off[k] = offsets[neg][k];
-    n.far_off[k] = offsets[neg][3 + k];
+    n.near_off[k] = off[k];
+    n.far_off[k] = off[3 + k];
   }
-  n.robust = (finite_rdir & c_ok) != 7u;
+  n.robust = (finite_rdir & c_ok) != 7u || !(r.tmin >= 0.0f);  // the fast form's widening assumes tmin >= 0
   // ray_is_valid(r) && finite_rdir != 0, without branches: finite origin and direction (NaN compares false),
   // tmin <= tmax, and some finite 1/d_k. The last one also stands for ray_is_valid's max_k |d_k| * FLT_MAX >= 1:
   // for float d both hold exactly when |d| > 2^-128 (tested on the ulps around 1 / FLT_MAX).
@@ -137,7 +143,7 @@ struct NodeRayV {
 /// std::false_type{}) would set it, exactly when make_node_ray<W>(r) is valid and not robust; false leaves `v`
 /// unspecified. The test is shorter than make_node_ray's: on x, y, z, 0 < |1/d| < inf (d finite, not zero or
 /// denormal), |org * rdir| + 2 pad < 1e37 (which fails for an inf or NaN origin, since 1/d is finite and nonzero
-/// there), and tmin <= tmax.
+/// there), and 0 <= tmin <= tmax.
 template <int W>
 [[gnu::always_inline]] inline bool make_fast_node_ray(const Ray& r, NodeRayV<W>& v) {
   using v4 = simd::vfloat<4>;
@@ -150,19 +156,18 @@ template <int W>
   const v4 pad = ac * v4(node_widen);
   const std::uint32_t ok =
       simd::movemask<4>((ar < v4(inf)) & (ar > v4(0.0f)) & (ac + (pad + pad) < v4(1e37f))) & 7u;
-  if (ok != 7u || !(r.tmin <= r.tmax)) return false;
+  if (ok != 7u || !(r.tmin >= 0.0f && r.tmin <= r.tmax)) return false;
   alignas(16) float cn[4], cf[4], rd[4];
   simd::store<4>(cn, c + pad);
   simd::store<4>(cf, c - pad);
   simd::store<4>(rd, rdir);
-  const std::uint32_t neg = simd::sign_bits<4>(d) & 7u;
+  const std::array<int, 6>& off = plane_offsets<W>[simd::sign_bits<4>(d) & 7u];
   for (int k = 0; k < 3; ++k) {
     v.c_near[k] = vf(cn[k]);
     v.c_far[k] = vf(cf[k]);
     v.rdir[k] = vf(rd[k]);
-    const bool nk = (neg >> k) & 1u;
-    v.near_off[k] = (nk ? 3 + k : k) * W;
-    v.far_off[k] = (nk ? k : 3 + k) * W;
+    v.near_off[k] = off[k];
+    v.far_off[k] = off[3 + k];
   }
   v.tmin = vf(r.tmin);
   v.tmax = r.tmax;
@@ -196,9 +201,18 @@ inline std::uint32_t intersect_node(const WideNode<W>& node, const NodeRayV<W>& 
     t0 = max<W>(max<W>(tn[0], tn[1]), max<W>(tn[2], r.tmin));
     t1 = min<W>(min<W>(tf[0], tf[1]), min<W>(tf[2], vf(tfar_limit)));
   }
-  const vf eps(node_widen);
-  t0 = fnmadd<W>(abs<W>(t0), eps, t0);
-  t1 = fmadd<W>(abs<W>(t1), eps, t1);
+  if constexpr (Robust) {
+    const vf eps(node_widen);
+    t0 = fnmadd<W>(abs<W>(t0), eps, t0);
+    t1 = fmadd<W>(abs<W>(t1), eps, t1);
+  } else {
+    // The same widening in one multiply each. The fast form has tmin >= 0 (NodeRay::robust) and no NaN (finite
+    // 1/d and org * rdir), so t0 >= tmin >= 0: t0 - |t0| * eps = t0 * (1 - eps), one rounding of the same real,
+    // bitwise. For t1 >= 0 likewise t1 + |t1| * eps = t1 * (1 + eps). A negative t1 stays negative either way
+    // (no underflow to 0: |t1 * (1 + eps)| >= |t1|), below t0 >= 0: the mask is the same.
+    t0 = t0 * vf(1.0f - node_widen);
+    t1 = t1 * vf(1.0f + node_widen);
+  }
   tnear = t0;
   return movemask<W>(t0 <= t1);
 }
