@@ -91,7 +91,7 @@ inline std::uint32_t intersect_child(const WideNode<W>& node, int k, const Packe
   using vf = vfloat<L>;
   const vf lo[3] = {vf(node.lo_x[k]), vf(node.lo_y[k]), vf(node.lo_z[k])};
   const vf hi[3] = {vf(node.hi_x[k]), vf(node.hi_y[k]), vf(node.hi_z[k])};
-  const vf eps(node_widen);
+  const vf lo_scale(1.0f - node_widen), hi_scale(1.0f + node_widen);
   std::uint32_t mask = 0;
   for (int c = 0; c < PacketRays<P>::C; ++c) {
     vf t0 = pk.tmin[c], t1 = pk.tfar[c];
@@ -101,8 +101,11 @@ inline std::uint32_t intersect_child(const WideNode<W>& node, int k, const Packe
       t0 = max<L>(t0, min<L>(ta, tb));
       t1 = min<L>(t1, max<L>(ta, tb));
     }
-    t0 = fmadd<L>(-abs<L>(t0), eps, t0);
-    t1 = fmadd<L>(abs<L>(t1), eps, t1);
+    // Widened as the single-ray fast form does (ray_node_test.hpp), one multiply each: a packet ray has
+    // tmin >= 0 (setup), so t0 >= 0 and t0 - |t0| * eps = t0 * (1 - eps) bitwise; t1 + |t1| * eps = t1 * (1 + eps)
+    // for t1 >= 0, and a negative t1 stays below t0 either way. Lanes outside the packet are masked by the caller.
+    t0 = t0 * lo_scale;
+    t1 = t1 * hi_scale;
     store<L>(tnear + c * L, t0);
     mask |= movemask<L>(t0 <= t1) << (c * L);
   }
