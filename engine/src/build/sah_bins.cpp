@@ -183,7 +183,9 @@ template <class T>
 bool sweep(const Bins& bins, const bool* splittable, int nb, double ci, int block_shift, double& best_cost,
            Split& best, float* left_box, float* right_box) {
   using V8 = simd::vfloat<8>;
-  const int padded = ((nb + 1) + 7) & ~7;  // FloatCosts reads right rows 1..nb - 1 rounded up to 8 past row 1
+  // Rows past nb hold empty boxes up to the last row any reader touches: neg_box_areas reads left rows up to nb
+  // rounded up to 8 (minus one), and FloatCosts reads right rows 1 .. (nb - 1 rounded up to 8).
+  const int padded = ((nb + 7) & ~7) + 1;
   alignas(32) float right[3][max_bins + 8][8];  // right[a][k]: union of buckets k..nb-1
   alignas(32) float left[3][max_bins + 8][8];   // left[a][k]: union of buckets 0..k
   // Counts padded with zeros past nb (FloatCosts reads eight at a time).
