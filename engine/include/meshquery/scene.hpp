@@ -57,6 +57,9 @@ class Scene {
   void occluded(std::span<const Ray> rays, std::span<std::uint8_t> occluded, const QueryOptions& options = {}) const;
 
   // ---- closest points ----
+  // A BVH scene's first closest-point query (closest_point, closest_points, triangles_within) computes oriented
+  // bounds of every node's child slots, kept for the scene's later queries (thread-safe, once; built and loaded
+  // trees alike): ~3.7 ms at 52K triangles and ~1 s at 13M on one core, ~14 bytes per triangle.
   /// The closest point on the mesh to `p` within distance `max_dist` (inclusive), else "not found".
   ClosestPoint closest_point(Vec3 p, float max_dist = inf) const;
   /// Closest points of many points. Precondition: out.size() == points.size().
