@@ -61,7 +61,7 @@ TEST_CASE("morton order: the sort is ascending, stable and a permutation; splits
   for (const Mesh& mesh : {test::random_soup(21, 5000), test::duplicates(700), test::sphere(40, 40)}) {
     PrimRefs p = compute_prim_refs(mesh);
     std::vector<PrimRef> before(p.refs.begin(), p.refs.end());
-    const std::vector<std::uint32_t> codes = sort_by_morton(p.refs.data(), p.refs.size(), p.centroid_bounds);
+    const std::vector<std::uint32_t> codes = sort_by_morton(p.refs, p.centroid_bounds);
     REQUIRE(codes.size() == before.size());
     std::vector<std::uint32_t> ids;
     for (std::size_t i = 0; i < codes.size(); ++i) {

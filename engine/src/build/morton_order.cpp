@@ -33,7 +33,7 @@ struct MortonGrid {
   std::uint32_t code(const PrimRef& ref) const {
     std::uint32_t code = 0;
     for (int a = 0; a < 3; ++a) {
-      // centroid >= lo, so cell >= 0; clamp to the last cell (also NaN: inf * 0 cannot arise, scale is finite).
+      // centroid >= lo and both are finite, so cell is finite and >= 0; clamp it to the last cell.
       const float cell = std::min((ref.centroid(a) - lo[a]) * scale[a], 1023.0f);
       code |= spread_bits(static_cast<std::uint32_t>(cell >= 0.0f ? cell : 0.0f)) << a;
     }
@@ -45,7 +45,8 @@ struct MortonGrid {
 
 std::uint32_t morton_code(const PrimRef& ref, const BuildBox& cbox) { return MortonGrid(cbox).code(ref); }
 
-std::vector<std::uint32_t> sort_by_morton(PrimRef* refs, std::size_t n, const BuildBox& cbox) {
+std::vector<std::uint32_t> sort_by_morton(LargeVector<PrimRef>& refs, const BuildBox& cbox) {
+  const std::size_t n = refs.size();
   // (code, position) keys, LSD radix sort in 3 passes of 10 bits (stable), then one permutation of the references.
   const MortonGrid grid(cbox);
   std::vector<std::uint64_t> keys(n), tmp(n);
@@ -68,7 +69,7 @@ std::vector<std::uint32_t> sort_by_morton(PrimRef* refs, std::size_t n, const Bu
       codes[i] = static_cast<std::uint32_t>(keys[i] >> 32);
     }
   });
-  std::copy(sorted.begin(), sorted.end(), refs);
+  refs.swap(sorted);
   return codes;
 }
 

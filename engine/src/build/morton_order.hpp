@@ -16,8 +16,9 @@ namespace mq::detail {
 std::uint32_t morton_code(const PrimRef& ref, const BuildBox& cbox);
 
 /// Sorts refs by morton_code (stable: equal codes keep their order, so a deterministic input gives a deterministic
-/// order for any thread count) and returns the codes in the new order.
-std::vector<std::uint32_t> sort_by_morton(PrimRef* refs, std::size_t n, const BuildBox& cbox);
+/// order for any thread count) and returns the codes in the new order. The sorted references replace `refs`'
+/// storage (one gather into a new array, no copy back).
+std::vector<std::uint32_t> sort_by_morton(LargeVector<PrimRef>& refs, const BuildBox& cbox);
 
 /// Where the sorted range [begin, end) (end - begin >= 2) splits: the first index whose code has the range's highest
 /// differing bit set; the middle when all its codes are equal.

@@ -197,7 +197,7 @@ WideBvh<W> build_wide_bvh(PrimRefs input, const Mesh& mesh, const SahParams& par
   std::vector<std::uint32_t> morton_codes;
   SahParams plan_params = params;
   if (fast) {
-    morton_codes = sort_by_morton(refs.data(), refs.size(), input.centroid_bounds);
+    morton_codes = sort_by_morton(refs, input.centroid_bounds);
     plan_params.morton_codes = morton_codes.data();
   }
   const BinnedSah sah(refs.data(), plan_params);
