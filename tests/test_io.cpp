@@ -127,12 +127,24 @@ void reseal(Bytes& b) {
   std::memcpy(b.data(), &h, sizeof(h));
 }
 
-template <class T>
-T* section(Bytes& b, tf::SectionKind kind) {
+// Edits the elements of one section in place: they are copied out into properly aligned storage, edited, and
+// copied back (a std::vector<std::byte> guarantees no 64-byte alignment, and nodes are alignas(64), so pointing a
+// Node* into the bytes is undefined behaviour; GCC then moves whole nodes with aligned vector instructions).
+template <class T, class Edit>
+void edit_section(Bytes& b, tf::SectionKind kind, Edit edit) {
   const tf::FileHeader h = header_of(b);
-  for (std::uint32_t i = 0; i < h.section_count; ++i)
-    if (h.sections[i].kind == static_cast<std::uint32_t>(kind)) return reinterpret_cast<T*>(b.data() + h.sections[i].offset);
-  return nullptr;
+  for (std::uint32_t i = 0; i < h.section_count; ++i) {
+    const tf::SectionEntry& e = h.sections[i];
+    if (e.kind != static_cast<std::uint32_t>(kind)) continue;
+    REQUIRE(e.element_bytes == sizeof(T));
+    REQUIRE(e.offset + e.count * sizeof(T) <= b.size());
+    std::vector<T> elements(e.count);
+    std::memcpy(elements.data(), b.data() + e.offset, e.count * sizeof(T));
+    edit(std::span<T>(elements));
+    std::memcpy(b.data() + e.offset, elements.data(), e.count * sizeof(T));
+    return;
+  }
+  FAIL("no such section");
 }
 
 std::string load_error_with(const Bytes& b, int threads, mq::Validation validation = mq::Validation::full) {
@@ -321,46 +333,60 @@ TEST_CASE("io: structurally invalid trees with valid checksums are rejected") {
       CHECK_MESSAGE(e.integrity.find(expect) != std::string::npos,
                     "integrity: expected '" << expect << "', got '" << e.integrity << "'");
   };
-  auto nodes = [](Bytes& b) { return section<Node>(b, tf::SectionKind::bvh_nodes); };
-  auto blocks = [](Bytes& b) { return section<Block>(b, tf::SectionKind::bvh_blocks); };
-  damaged([&](Bytes& b) { nodes(b)[0].child[0] = 9999; }, ">= node count", structural);
-  damaged([&](Bytes& b) { nodes(b)[0].child[1] = nodes(b)[0].child[0]; }, "referenced twice", structural);
-  damaged([&](Bytes& b) { nodes(b)[1].child[0] = 0; }, "referenced twice", structural);  // cycle back to the root
-  damaged([&](Bytes& b) { nodes(b)[1].child[0] = mq::detail::ChildRef::make_leaf(100000, 2); }, "exceed", structural);
-  damaged([&](Bytes& b) { nodes(b)[0].hi_x[0] = nodes(b)[0].lo_x[0]; }, "does not contain", semantic);
-  damaged([&](Bytes& b) { nodes(b)[0].lo_y[1] = std::nanf(""); }, "NaN", structural);
-  damaged([&](Bytes& b) { nodes(b)[0].child[3] = mq::detail::ChildRef::empty; }, "inverted", structural);
-  damaged([&](Bytes& b) { blocks(b)[0].prim[0] = 200; }, "prim id", structural);
-  damaged([&](Bytes& b) { blocks(b)[0].prim[1] = blocks(b)[0].prim[0]; }, "stored twice", semantic);
-  damaged([&](Bytes& b) { blocks(b)[1].v1_z[2] += 1.0f; }, "differ from the mesh", semantic);
-  damaged([&](Bytes& b) { blocks(b)[7].v2_x[3] = -blocks(b)[7].v2_x[3]; }, "block 7 lane 3: corners of prim", semantic);
-  damaged([&](Bytes& b) {  // the same prim in two blocks (with its corners, so only the repeat is wrong)
-    Block& a = blocks(b)[0];
-    Block& c = blocks(b)[5];
-    c.prim[2] = a.prim[1];
-    c.v0_x[2] = a.v0_x[1], c.v0_y[2] = a.v0_y[1], c.v0_z[2] = a.v0_z[1];
-    c.v1_x[2] = a.v1_x[1], c.v1_y[2] = a.v1_y[1], c.v1_z[2] = a.v1_z[1];
-    c.v2_x[2] = a.v2_x[1], c.v2_y[2] = a.v2_y[1], c.v2_z[2] = a.v2_z[1];
-  }, "block 5 lane 2: prim 1 stored twice", semantic);
+  // edit_nodes / edit_blocks: a damage as an edit of that section's elements.
+  auto edit_nodes = [](auto edit) {
+    return [edit](Bytes& b) { edit_section<Node>(b, tf::SectionKind::bvh_nodes, edit); };
+  };
+  auto edit_blocks = [](auto edit) {
+    return [edit](Bytes& b) { edit_section<Block>(b, tf::SectionKind::bvh_blocks, edit); };
+  };
+  using Nodes = std::span<Node>;
+  using Blocks = std::span<Block>;
+  damaged(edit_nodes([](Nodes n) { n[0].child[0] = 9999; }), ">= node count", structural);
+  damaged(edit_nodes([](Nodes n) { n[0].child[1] = n[0].child[0]; }), "referenced twice", structural);
+  damaged(edit_nodes([](Nodes n) { n[1].child[0] = 0; }), "referenced twice", structural);  // cycle back to the root
+  damaged(edit_nodes([](Nodes n) { n[1].child[0] = mq::detail::ChildRef::make_leaf(100000, 2); }), "exceed",
+          structural);
+  damaged(edit_nodes([](Nodes n) { n[0].hi_x[0] = n[0].lo_x[0]; }), "does not contain", semantic);
+  damaged(edit_nodes([](Nodes n) { n[0].lo_y[1] = std::nanf(""); }), "NaN", structural);
+  damaged(edit_nodes([](Nodes n) { n[0].child[3] = mq::detail::ChildRef::empty; }), "inverted", structural);
+  damaged(edit_blocks([](Blocks k) { k[0].prim[0] = 200; }), "prim id", structural);
+  damaged(edit_blocks([](Blocks k) { k[0].prim[1] = k[0].prim[0]; }), "stored twice", semantic);
+  damaged(edit_blocks([](Blocks k) { k[1].v1_z[2] += 1.0f; }), "differ from the mesh", semantic);
+  damaged(edit_blocks([](Blocks k) { k[7].v2_x[3] = -k[7].v2_x[3]; }), "block 7 lane 3: corners of prim", semantic);
+  // Copies lane `from` of block a into lane `to` of block c, prim id and corners.
+  auto copy_lane = [](const Block& a, int from, Block& c, int to) {
+    c.prim[to] = a.prim[from];
+    c.v0_x[to] = a.v0_x[from], c.v0_y[to] = a.v0_y[from], c.v0_z[to] = a.v0_z[from];
+    c.v1_x[to] = a.v1_x[from], c.v1_y[to] = a.v1_y[from], c.v1_z[to] = a.v1_z[from];
+    c.v2_x[to] = a.v2_x[from], c.v2_y[to] = a.v2_y[from], c.v2_z[to] = a.v2_z[from];
+  };
+  // The same prim in two blocks (with its corners, so only the repeat is wrong).
+  damaged(edit_blocks([&](Blocks k) { copy_lane(k[0], 1, k[5], 2); }), "block 5 lane 2: prim 1 stored twice", semantic);
   {  // the same prim twice in one block, corners and all (the lane it replaced goes missing, so the counts agree)
     Bytes b = full;
-    Block& a = blocks(b)[2];
-    a.prim[1] = a.prim[0];
-    a.v0_x[1] = a.v0_x[0], a.v0_y[1] = a.v0_y[0], a.v0_z[1] = a.v0_z[0];
-    a.v1_x[1] = a.v1_x[0], a.v1_y[1] = a.v1_y[0], a.v1_z[1] = a.v1_z[0];
-    a.v2_x[1] = a.v2_x[0], a.v2_y[1] = a.v2_y[0], a.v2_z[1] = a.v2_z[0];
+    std::uint32_t twice = 0;
+    edit_section<Block>(b, tf::SectionKind::bvh_blocks, [&](Blocks k) {
+      copy_lane(k[2], 0, k[2], 1);
+      twice = k[2].prim[0];
+    });
     reseal(b);
-    const std::string expect = "block 2 lane 1: prim " + std::to_string(a.prim[0]) + " stored twice";
+    const std::string expect = "block 2 lane 1: prim " + std::to_string(twice) + " stored twice";
     const std::string e = load_errors(b).full;
     CHECK_MESSAGE(e.find(expect) != std::string::npos, "expected '" << expect << "', got '" << e << "'");
   }
-  damaged([&](Bytes& b) { blocks(b)[3].prim[0] = mq::invalid_prim; }, "prim 12 is missing from the leaves", semantic);
+  damaged(edit_blocks([](Blocks k) { k[3].prim[0] = mq::invalid_prim; }), "prim 12 is missing from the leaves",
+          semantic);
   damaged([&](Bytes& b) {  // a non-finite triangle stored, its NaN corner identical in the mesh and the block
-    section<mq::Vec3>(b, tf::SectionKind::positions)[0].x = std::nanf("");
-    blocks(b)[0].v0_x[0] = std::nanf("");
+    edit_section<mq::Vec3>(b, tf::SectionKind::positions, [](std::span<mq::Vec3> v) { v[0].x = std::nanf(""); });
+    edit_section<Block>(b, tf::SectionKind::bvh_blocks, [](Blocks k) { k[0].v0_x[0] = std::nanf(""); });
   }, "non-finite corners but is stored", structural);
-  damaged([&](Bytes& b) { section<std::uint32_t>(b, tf::SectionKind::indices)[5] = 1u << 30; }, "index", structural);
-  damaged([&](Bytes& b) { section<mq::Vec3>(b, tf::SectionKind::positions)[0].x += 1.0f; }, "differ from the mesh", semantic);
+  damaged([&](Bytes& b) {
+    edit_section<std::uint32_t>(b, tf::SectionKind::indices, [](std::span<std::uint32_t> i) { i[5] = 1u << 30; });
+  }, "index", structural);
+  damaged([&](Bytes& b) {
+    edit_section<mq::Vec3>(b, tf::SectionKind::positions, [](std::span<mq::Vec3> v) { v[0].x += 1.0f; });
+  }, "differ from the mesh", semantic);
   damaged([&](Bytes& b) {
     tf::FileHeader h = header_of(b);
     h.sections[3].count += 1000000;  // a count far larger than the file: rejected before anything is allocated
@@ -569,20 +595,21 @@ TEST_CASE("io: a valid tree whose nodes are not in pre-order loads at both level
   const tf::FileHeader h = header_of(b);
   const std::uint32_t n = static_cast<std::uint32_t>(h.sections[2].count);
   REQUIRE(n > 3);
-  Node* nodes = section<Node>(b, tf::SectionKind::bvh_nodes);
   const std::uint32_t x = 1, y = n - 1;  // swap two non-root nodes: now some child comes before its parent
-  std::swap(nodes[x], nodes[y]);
-  for (std::uint32_t i = 0; i < n; ++i)
-    for (std::uint32_t& ref : nodes[i].child)
-      if (mq::detail::ChildRef::is_inner(ref)) ref = ref == x ? y : ref == y ? x : ref;
+  edit_section<Node>(b, tf::SectionKind::bvh_nodes, [&](std::span<Node> nodes) {
+    std::swap(nodes[x], nodes[y]);
+    for (Node& node : nodes)
+      for (std::uint32_t& ref : node.child)
+        if (mq::detail::ChildRef::is_inner(ref)) ref = ref == x ? y : ref == y ? x : ref;
+  });
   reseal(b);
   const LoadErrors e = load_errors(b);
   CHECK_MESSAGE(e.full.empty(), e.full);
   CHECK_MESSAGE(e.integrity.empty(), e.integrity);
   CHECK(mq_fuzz::answers_like_naive(mq::load_scene_from_memory(b, "reordered", {.validation = mq::Validation::integrity})));
   // A cycle through the reordered nodes is still found by the fallback walk.
-  nodes = section<Node>(b, tf::SectionKind::bvh_nodes);
-  nodes[y].child[0] = mq::detail::ChildRef::make_inner(0);
+  edit_section<Node>(b, tf::SectionKind::bvh_nodes,
+                     [&](std::span<Node> nodes) { nodes[y].child[0] = mq::detail::ChildRef::make_inner(0); });
   reseal(b);
   const LoadErrors cycle = load_errors(b);
   CHECK(cycle.full.find("referenced twice") != std::string::npos);

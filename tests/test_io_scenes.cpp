@@ -26,6 +26,19 @@ namespace {
 
 namespace fs = std::filesystem;
 
+// Edits element `index` of the array of T at byte `offset` of a file image: copied out into properly aligned
+// storage, edited, copied back (the bytes of a std::vector<std::byte> are not 64-byte aligned, and nodes are
+// alignas(64), so a Node* into them would be undefined behaviour).
+template <class T, class Edit>
+void edit_element(std::vector<std::byte>& b, std::size_t offset, std::size_t index, Edit edit) {
+  const std::size_t at = offset + index * sizeof(T);
+  REQUIRE(at + sizeof(T) <= b.size());
+  T element;
+  std::memcpy(&element, b.data() + at, sizeof(T));
+  edit(element);
+  std::memcpy(b.data() + at, &element, sizeof(T));
+}
+
 fs::path scratch(const std::string& name) { return mq::test::scratch_path(name); }
 
 bool same_hit(const mq::Hit& a, const mq::Hit& b) { return std::memcmp(&a, &b, sizeof(a)) == 0; }
@@ -256,14 +269,12 @@ TEST_CASE("io: damage anywhere in a large BVH file is found on every load path (
   };
   for (const std::size_t target : {std::size_t{3}, block_count / 2, block_count - 1}) {
     std::vector<std::byte> b = full;
-    auto* blocks = reinterpret_cast<Block*>(b.data() + h.sections[3].offset);
-    blocks[target].v1_y[0] = std::nextafter(blocks[target].v1_y[0], 1e30f);
+    edit_element<Block>(b, h.sections[3].offset, target, [](Block& k) { k.v1_y[0] = std::nextafter(k.v1_y[0], 1e30f); });
     reseal(b);
     expect(b, "block " + std::to_string(target) + " lane 0: corners of prim", "moved corner in block " + std::to_string(target),
            false);
     b = full;
-    blocks = reinterpret_cast<Block*>(b.data() + h.sections[3].offset);
-    blocks[target].prim[0] = 0xFFFFFFF0u;
+    edit_element<Block>(b, h.sections[3].offset, target, [](Block& k) { k.prim[0] = 0xFFFFFFF0u; });
     reseal(b);
     expect(b, "block " + std::to_string(target) + " lane 0: prim id", "bad prim id in block " + std::to_string(target),
            true);
@@ -273,16 +284,13 @@ TEST_CASE("io: damage anywhere in a large BVH file is found on every load path (
   }
   {  // the last node: a lane box shrunk below its triangles
     std::vector<std::byte> b = full;
-    auto* nodes = reinterpret_cast<Node*>(b.data() + h.sections[2].offset);
-    Node& last = nodes[node_count - 1];
-    last.hi_x[0] = last.lo_x[0] - 1.0f;
+    edit_element<Node>(b, h.sections[2].offset, node_count - 1, [](Node& last) { last.hi_x[0] = last.lo_x[0] - 1.0f; });
     reseal(b);
     expect(b, "node " + std::to_string(node_count - 1) + " lane 0", "shrunk box in the last node", true);  // lo > hi
   }
   {  // the last vertex moved, so its triangles' stored corners no longer match
     std::vector<std::byte> b = full;
-    auto* positions = reinterpret_cast<mq::Vec3*>(b.data() + h.sections[0].offset);
-    positions[h.sections[0].count - 1].z += 0.25f;
+    edit_element<mq::Vec3>(b, h.sections[0].offset, h.sections[0].count - 1, [](mq::Vec3& v) { v.z += 0.25f; });
     reseal(b);
     expect(b, "differ from the mesh", "moved last vertex", false);
   }
