@@ -44,22 +44,40 @@ fs::path scratch(const std::string& name) { return mq::test::scratch_path(name);
 bool same_hit(const mq::Hit& a, const mq::Hit& b) { return std::memcmp(&a, &b, sizeof(a)) == 0; }
 bool same_closest(const mq::ClosestPoint& a, const mq::ClosestPoint& b) { return std::memcmp(&a, &b, sizeof(a)) == 0; }
 
-void check_same_answers(const mq::Scene& built, const mq::Scene& loaded, const std::string& what) {
-  const mq::Aabb box = mq::test::bounds(built.mesh()).is_empty() ? mq::Aabb{{-1, -1, -1}, {1, 1, 1}}
-                                                                : mq::test::bounds(built.mesh());
-  const std::vector<mq::Ray> rays = mq::test::random_rays(17, 300, box);
-  std::vector<mq::Hit> h_built(rays.size()), h_loaded(rays.size());
-  built.intersect(rays, h_built);
-  loaded.intersect(rays, h_loaded);
-  std::vector<std::uint8_t> o_built(rays.size()), o_loaded(rays.size());
-  built.occluded(rays, o_built);
-  loaded.occluded(rays, o_loaded);
-  for (std::size_t i = 0; i < rays.size(); ++i) {
-    CHECK_MESSAGE(same_hit(h_built[i], h_loaded[i]), what << ": ray " << i);
-    CHECK_MESSAGE(o_built[i] == o_loaded[i], what << ": occlusion ray " << i);
+// A scene's answers to a fixed set of random rays (closest and any hit) and points, to compare scenes by.
+struct Answers {
+  std::vector<mq::Hit> hits;
+  std::vector<std::uint8_t> occluded;
+  std::vector<mq::ClosestPoint> closest;
+};
+
+Answers answers_of(const mq::Scene& scene, const mq::Aabb& box, std::size_t ray_count, std::size_t point_count) {
+  const std::vector<mq::Ray> rays = mq::test::random_rays(17, ray_count, box);
+  Answers a{std::vector<mq::Hit>(rays.size()), std::vector<std::uint8_t>(rays.size()), {}};
+  scene.intersect(rays, a.hits);
+  scene.occluded(rays, a.occluded);
+  for (const mq::Vec3& p : mq::test::random_points(23, point_count, box)) a.closest.push_back(scene.closest_point(p));
+  return a;
+}
+
+mq::Aabb query_box(const mq::Scene& scene) {
+  const mq::Aabb box = mq::test::bounds(scene.mesh());
+  return box.is_empty() ? mq::Aabb{{-1, -1, -1}, {1, 1, 1}} : box;
+}
+
+void check_same_answers(const Answers& expected, const mq::Scene& loaded, const mq::Aabb& box, const std::string& what) {
+  const Answers got = answers_of(loaded, box, expected.hits.size(), expected.closest.size());
+  for (std::size_t i = 0; i < expected.hits.size(); ++i) {
+    CHECK_MESSAGE(same_hit(expected.hits[i], got.hits[i]), what << ": ray " << i);
+    CHECK_MESSAGE(expected.occluded[i] == got.occluded[i], what << ": occlusion ray " << i);
   }
-  for (const mq::Vec3& p : mq::test::random_points(23, 100, box))
-    CHECK_MESSAGE(same_closest(built.closest_point(p), loaded.closest_point(p)), what << ": closest point");
+  for (std::size_t i = 0; i < expected.closest.size(); ++i)
+    CHECK_MESSAGE(same_closest(expected.closest[i], got.closest[i]), what << ": closest point " << i);
+}
+
+void check_same_answers(const mq::Scene& built, const mq::Scene& loaded, const std::string& what) {
+  const mq::Aabb box = query_box(built);
+  check_same_answers(answers_of(built, box, 300, 100), loaded, box, what);
 }
 
 }  // namespace
@@ -309,6 +327,10 @@ TEST_CASE("io: a tree loaded into memory does not depend on its file (truncated,
       mq::BuildOptions options = config.options;
       const mq::Scene built = mq::Scene::build(mesh, options);
       const std::vector<std::byte> bytes = mq::serialize_scene(built);
+      // The bytes comparisons prove the loaded scene identical; the answers show it still works without its file.
+      // The built scene's answers once, and fewer queries at 40K triangles, where the naive baselines cost O(N).
+      const mq::Aabb box = query_box(built);
+      const Answers expected = answers_of(built, box, tris > 1000 ? 64 : 300, tris > 1000 ? 16 : 100);
       for (mq::Validation v : {mq::Validation::integrity, mq::Validation::full})
         for (int threads : {1, 2}) {
           const std::string what = config.name + " / " + std::to_string(tris) + " tris / " + mq::to_string(v) +
@@ -325,10 +347,10 @@ TEST_CASE("io: a tree loaded into memory does not depend on its file (truncated,
             out.write(garbage.data(), static_cast<std::streamsize>(garbage.size()));
           }
           CHECK_MESSAGE(mq::serialize_scene(*loaded) == bytes, what << ": after rewriting");
-          check_same_answers(built, *loaded, what + ": after rewriting");
+          check_same_answers(expected, *loaded, box, what + ": after rewriting");
           fs::remove(path);
           CHECK_MESSAGE(mq::serialize_scene(*loaded) == bytes, what << ": after deleting");
-          check_same_answers(built, *loaded, what + ": after deleting");
+          check_same_answers(expected, *loaded, box, what + ": after deleting");
         }
     }
   }
