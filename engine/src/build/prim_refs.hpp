@@ -15,8 +15,8 @@ namespace mq::detail {
 /// never hits and never enlarges a box (the same rule as Mesh::is_finite_triangle and the naive baseline). Every
 /// finite coordinate, up to +-FLT_MAX, is built correctly: centroids are halved before adding, and extents and
 /// areas that could overflow float are computed in double.
-/// Branch-free (nine comparisons counted, not short-circuited; NaN compares false): the builder tests every
-/// triangle.
+/// This is the rule's scalar definition: the builder's SIMD reference pass (refs_of_chunk in prim_refs.cpp) applies
+/// the same test four coordinates at a time, and tests/test_bvh_prim_refs.cpp checks the two agree.
 inline bool is_buildable(const Triangle& t) {
   const float m = max_coordinate;
   const float c[9] = {t.v0.x, t.v0.y, t.v0.z, t.v1.x, t.v1.y, t.v1.z, t.v2.x, t.v2.y, t.v2.z};
