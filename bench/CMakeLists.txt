@@ -7,8 +7,8 @@ if(NOT benchmark_FOUND)
 endif()
 
 file(GLOB MQB_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
-list(REMOVE_ITEM MQB_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/ref_embree.cpp ${CMAKE_CURRENT_SOURCE_DIR}/ref_cgal.cpp
-     ${CMAKE_CURRENT_SOURCE_DIR}/ref_fcl.cpp)
+list(REMOVE_ITEM MQB_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/ref_embree.cpp ${CMAKE_CURRENT_SOURCE_DIR}/ref_embree_tree.cpp
+     ${CMAKE_CURRENT_SOURCE_DIR}/ref_cgal.cpp ${CMAKE_CURRENT_SOURCE_DIR}/ref_fcl.cpp)
 add_executable(meshquery_bench ${MQB_SOURCES})
 target_compile_options(meshquery_bench PRIVATE ${MQ_ARCH_FLAGS} ${MQ_WARNING_FLAGS})
 target_link_libraries(meshquery_bench PRIVATE meshquery::engine benchmark::benchmark TBB::tbb)
@@ -29,7 +29,11 @@ set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${PROJECT_SOURCE_
 find_package(embree 3 CONFIG QUIET)
 if(embree_FOUND)
   message(STATUS "bench: Embree ${embree_VERSION} found")
-  target_sources(meshquery_bench PRIVATE ref_embree.cpp)
+  target_sources(meshquery_bench PRIVATE ref_embree.cpp ref_embree_tree.cpp)
+  # ref_embree_tree.cpp copies Embree's tree into meshquery's internal node and block layout: the only bench file
+  # that sees engine/src.
+  set_source_files_properties(ref_embree_tree.cpp PROPERTIES INCLUDE_DIRECTORIES
+                              ${PROJECT_SOURCE_DIR}/engine/src)
   target_link_libraries(meshquery_bench PRIVATE embree)
   target_compile_definitions(meshquery_bench PRIVATE MQB_HAVE_EMBREE=1)
 else()

@@ -1,9 +1,15 @@
 #include "bench_context.hpp"
 
 #include <map>
+#include <stdexcept>
 
 #include "bench_queries.hpp"
 #include "bench_registry.hpp"
+#include "meshquery/io.hpp"
+
+#if MQB_HAVE_EMBREE
+#include "ref_embree_tree.hpp"
+#endif
 
 namespace mqb {
 namespace {
@@ -12,6 +18,7 @@ struct SceneState {
   std::string name;
   std::optional<mq::Mesh> mesh;
   std::map<std::pair<int, int>, MqScene> mq;
+  std::map<int, MqScene> bvh8_images;  // by TreeSource
   std::map<std::string, std::vector<mq::Ray>> rays;
   std::optional<std::vector<mq::Vec3>> points;
 #if MQB_HAVE_EMBREE
@@ -53,6 +60,30 @@ const MqScene& mq_scene(const std::string& scene, mq::Structure structure, int w
     out.error = e.what();
   }
   return s.mq.emplace(key, std::move(out)).first->second;
+}
+
+const MqScene& mq_bvh8_image(const std::string& scene, TreeSource source) {
+  SceneState& s = state_for(scene);
+  const int key = static_cast<int>(source);
+  if (auto it = s.bvh8_images.find(key); it != s.bvh8_images.end()) return it->second;
+  MqScene out;
+  try {
+    if (source == TreeSource::meshquery) {
+      const MqScene& built = mq_scene(scene, mq::Structure::bvh, 8);
+      if (!built.scene) throw std::runtime_error(built.error);
+      out.scene = mq::load_scene_from_memory(mq::serialize_scene(*built.scene), scene + " bvh8",
+                                             {.validation = mq::Validation::full, .threads = 0});
+    } else {
+#if MQB_HAVE_EMBREE
+      out.scene = embree_tree_scene(mq_mesh(scene));
+#else
+      throw std::runtime_error("Embree 3 not found: no Embree-built tree");
+#endif
+    }
+  } catch (const std::exception& e) {
+    out.error = e.what();
+  }
+  return s.bvh8_images.emplace(key, std::move(out)).first->second;
 }
 
 const std::vector<mq::Ray>& query_rays(const std::string& scene, const std::string& kind) {

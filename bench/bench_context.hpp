@@ -28,6 +28,14 @@ struct MqScene {
 };
 const MqScene& mq_scene(const std::string& scene, mq::Structure structure, int width);
 
+/// Whose builder made a tree: meshquery's (binned SAH, the default options) or Embree's (rtcBuildBVH, medium
+/// quality, the same leaf cost model; ref_embree_tree.hpp).
+enum class TreeSource { meshquery, embree };
+
+/// A BVH8 scene whose tree `source` built, loaded from its tree-file image with full validation: both sources in
+/// the same form (memory from the loader), so traces on them differ only by the tree.
+const MqScene& mq_bvh8_image(const std::string& scene, TreeSource source);
+
 /// The query sets: "camera", "random", "shadow" rays; points.
 const std::vector<mq::Ray>& query_rays(const std::string& scene, const std::string& kind);
 const std::vector<mq::Vec3>& query_points(const std::string& scene);

@@ -1,6 +1,7 @@
 // Ray cases: camera rays (closest hit, single and packet kernels), incoherent random rays (closest hit and any
 // hit), shadow rays (any hit); meshquery's BVH4/BVH8/KD-tree against Embree 3 on the same rays and threads.
 #include <map>
+#include <optional>
 #include <set>
 
 #include "bench_cases.hpp"
@@ -17,7 +18,12 @@ struct MqVariant {
   mq::Structure structure;
   int width;
   mq::Kernel kernel;
-  std::string label() const { return "mq." + structure_label(structure, width) + "." + mq::to_string(kernel); }
+  std::optional<TreeSource> image = std::nullopt;  // set: the BVH8 tree-file image of that builder's tree (mq_bvh8_image)
+  std::string label() const {
+    std::string l = "mq." + structure_label(structure, width) + "." + mq::to_string(kernel);
+    if (image) l += *image == TreeSource::embree ? ".embree_tree" : ".own_tree";
+    return l;
+  }
 };
 
 float scene_tolerance(const std::string& scene) { return 1e-5f * mq::length(bench_mesh(scene).bounds().extent()); }
@@ -114,7 +120,7 @@ std::string add_mq_case(const std::string& kind, const std::string& scene, const
   const std::string name = case_name((any_hit ? "occluded." : "trace.") + kind, scene, v.label(), threads);
   add_case(name, [=](benchmark::State& st) {
     const auto& rays = query_rays(scene, kind);
-    const MqScene& ms = mq_scene(scene, v.structure, v.width);
+    const MqScene& ms = v.image ? mq_bvh8_image(scene, *v.image) : mq_scene(scene, v.structure, v.width);
     if (!ms.scene) return st.SkipWithError(("meshquery: " + ms.error).c_str());
     const mq::QueryOptions opt{.kernel = v.kernel, .threads = threads};
     std::vector<mq::Hit> hits(rays.size());
@@ -234,6 +240,17 @@ void register_trace_cases(const SceneCases& s) {
     if (!s4.empty()) add_ratio("bvh4 any hit vs rtcOccluded1, shadow " + sc + " t" + std::to_string(t), s4, es, 1.2);
     add_ratio("bvh8 any hit vs rtcOccluded1, shadow " + sc + " t" + std::to_string(t), s8, es, 1.2);
 #endif
+  }
+  // Tree quality (issue 3, "equal or better trace speed on the result"): meshquery's BVH8 single-ray kernel on
+  // Embree's tree and on meshquery's, both loaded from tree-file images, one thread. > 1: meshquery's tree traces
+  // faster.
+  for (const auto& [kind, any_hit] : {std::pair<std::string, bool>{"camera", false}, {"random", false},
+                                      {"random", true}, {"shadow", true}}) {
+    const std::string own = add_mq_case(kind, sc, {Structure::bvh, 8, Kernel::single, TreeSource::meshquery}, 1, any_hit);
+    const std::string emb = add_mq_case(kind, sc, {Structure::bvh, 8, Kernel::single, TreeSource::embree}, 1, any_hit);
+    add_ratio(std::string("bvh8 single on Embree's tree vs on meshquery's, ") + (any_hit ? "any hit " : "closest ") +
+                  kind + " " + sc + " t1",
+              own, emb, 1.0);
   }
   // Thread scaling of meshquery itself.
   if (ts.size() > 1) {
