@@ -141,7 +141,12 @@ std::string add_mq_case(const std::string& kind, const std::string& scene, const
       benchmark::ClobberMemory();
     }
     rays_counter(st, rays.size());
-  });
+    if (v.image) {  // the tree's SAH cost (meshquery's metric, the same formula for either builder's tree)
+      const mq::SceneStats stats = ms.scene->stats();
+      st.counters["tree SAH"] = stats.sah_cost;
+      st.counters["nodes"] = static_cast<double>(stats.nodes);
+    }
+  }, v.image ? 3 : 1);  // tree-quality cases: the fastest of 3 repetitions on both sides of the ratio
   return name;
 }
 
