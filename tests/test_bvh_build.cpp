@@ -171,6 +171,23 @@ void check_tree(const Mesh& mesh, const BuildOptions& o = {}) {
   CHECK(s.bytes == a.nodes.size() * sizeof(WideNode<W>) + a.blocks.size() * sizeof(TriangleBlock<W>));
   CHECK(s.sah_cost >= 0.0);
   CHECK(s.build_seconds >= 0.0);
+
+  // Binned-SAH builds fill a node's lanes before leaving one empty: a node with an empty lane holds only leaves,
+  // each of at most one 8-triangle block (the SAH's unit) — a bigger leaf would have been split into the free lane.
+  if (o.quality == BuildQuality::standard) {
+    for (const WideNode<W>& n : a.nodes) {
+      if (std::none_of(n.child, n.child + W, [](std::uint32_t r) { return ChildRef::is_empty(r); })) continue;
+      for (int i = 0; i < W; ++i) {
+        const std::uint32_t r = n.child[i];
+        if (ChildRef::is_empty(r)) continue;
+        REQUIRE(ChildRef::is_leaf(r));
+        int tris = 0;
+        for (std::uint32_t b = ChildRef::first_block(r); b < ChildRef::first_block(r) + ChildRef::block_count(r); ++b)
+          for (int l = 0; l < W; ++l) tris += a.blocks[b].prim[l] != invalid_prim ? 1 : 0;
+        CHECK_MESSAGE(tris <= 8, "a leaf of ", tris, " triangles beside an empty lane");
+      }
+    }
+  }
 }
 
 template <int W>

@@ -32,6 +32,16 @@ void BinnedSah::plan(BuildRange& r) const {
   r.split = best;
 }
 
+void BinnedSah::plan_split(BuildRange& r) const {
+  Split best;
+  best.kind = Split::median;
+  if (p_.morton_codes)
+    best.kind = Split::ordered;
+  else if (r.depth < max_sah_depth)
+    find_sah_split(r, best);
+  r.split = best;
+}
+
 void BinnedSah::split(const BuildRange& r, BuildRange& left, BuildRange& right) const {
   left = BuildRange{};
   right = BuildRange{};

@@ -59,6 +59,14 @@ class BinnedSah {
   /// cost C_i * ceil(n / block_width) * area.
   void plan(BuildRange& r) const;
 
+  /// Plans r.split as a split even where a leaf would cost less (for a wide node's free lanes, see the
+  /// collapse): the cheapest SAH plane, else the object median. Precondition: r.size() >= 2.
+  void plan_split(BuildRange& r) const;
+
+  /// Whether r, planned as a leaf, needs more than one triangle block (the collapse may split such leaves to
+  /// fill a node's free lanes).
+  bool multi_block(const BuildRange& r) const { return blocks(r.size()) > 1.0; }
+
   /// Partitions r (planned, not a leaf) in place into `left` and `right`, both planned.
   void split(const BuildRange& r, BuildRange& left, BuildRange& right) const;
 

@@ -38,7 +38,8 @@ template <int W>
 class WideBuilder {
  public:
   /// `parallel`: build big children as separate tasks (linked subtrees); else inline. Same tree either way.
-  WideBuilder(const BinnedSah& sah, bool parallel) : sah_(sah), parallel_(parallel) {}
+  /// `fill`: fill free lanes by splitting multi-block leaves (binned-SAH builds; fast builds keep their leaves).
+  WideBuilder(const BinnedSah& sah, bool parallel, bool fill) : sah_(sah), parallel_(parallel), fill_(fill) {}
 
   /// Builds the wide node for the planned inner range `r` (and its subtree) into `out`; returns its index.
   std::uint32_t build_node(const BuildRange& r, LocalTree<W>& out) const {
@@ -57,6 +58,24 @@ class WideBuilder {
           open = i;
           open_area = area;
         }
+      }
+      if (open < 0 && fill_) {
+        // No inner kid left but lanes free: split the largest leaf that needs more than one block (Embree's wide
+        // builder likewise splits children until the node is full). The binary SAH preferred one leaf to a node
+        // visit plus two leaves, but inside a wide node the split costs no visit, only a lane: the leaf's rays
+        // then test the blocks of the halves they enter instead of every block. Trees get no more nodes and a
+        // lower SAH cost (bvh8: sphere20k 12.7 -> 11.2, armadillo 9.43 -> 8.90, overlap 14.8 -> 13.7). Single-ray
+        // kernel, one thread, in-process interleaved, min of 15 (camera / random / random any hit / shadow):
+        // sphere20k -3 / -5 / -9 / -13%, armadillo -2 / -2 / -0.5 / -2%, overlap +2.4 / +1.7 / +1.1 / +0.5%.
+        for (int i = 0; i < count; ++i) {
+          if (!sah_.multi_block(kids[i])) continue;
+          const double area = kids[i].box.half_area();
+          if (area > open_area) {
+            open = i;
+            open_area = area;
+          }
+        }
+        if (open >= 0) sah_.plan_split(kids[open]);
       }
       if (open < 0) break;
       if (!opened[open].done) split_frontier(kids, opened, count, open);
@@ -155,6 +174,7 @@ class WideBuilder {
 
   const BinnedSah& sah_;
   bool parallel_;
+  bool fill_;
 };
 
 template <int W>
@@ -207,6 +227,8 @@ WideBvh<W> build_wide_bvh(PrimRefs input, const Mesh& mesh, const SahParams& par
   root.box = input.bounds;
   root.cbox = input.centroid_bounds;
   sah.plan(root);
+  const bool fill = !fast;
+  if (fill && root.split.kind == Split::leaf && sah.multi_block(root)) sah.plan_split(root);  // as any node's lanes
 
   LocalTree<W> tree;
   reserve_for(tree, refs.size());
@@ -218,7 +240,7 @@ WideBvh<W> build_wide_bvh(PrimRefs input, const Mesh& mesh, const SahParams& par
     n.hi_x[0] = root.box.hi[0], n.hi_y[0] = root.box.hi[1], n.hi_z[0] = root.box.hi[2];
     tree.leaves.push_back({0, static_cast<std::uint32_t>(refs.size()), 0, 0});
   } else {
-    WideBuilder<W>(sah, resolve_threads(0) > 1).build_node(root, tree);
+    WideBuilder<W>(sah, resolve_threads(0) > 1, fill).build_node(root, tree);
   }
   tree.finish();
   if (!tree.subs.empty()) {  // lay the linked subtrees out in their final places: one copy of every node
