@@ -63,10 +63,12 @@ class WideBuilder {
         // No inner kid left but lanes free: split the largest leaf that needs more than one block (Embree's wide
         // builder likewise splits children until the node is full). The binary SAH preferred one leaf to a node
         // visit plus two leaves, but inside a wide node the split costs no visit, only a lane: the leaf's rays
-        // then test the blocks of the halves they enter instead of every block. Trees get no more nodes and a
-        // lower SAH cost (bvh8: sphere20k 12.7 -> 11.2, armadillo 9.43 -> 8.90, overlap 14.8 -> 13.7). Single-ray
-        // kernel, one thread, in-process interleaved, min of 15 (camera / random / random any hit / shadow):
-        // sphere20k -3 / -5 / -9 / -13%, armadillo -2 / -2 / -0.5 / -2%, overlap +2.4 / +1.7 / +1.1 / +0.5%.
+        // then test the blocks of the halves they enter instead of every block. The halves are planned like any
+        // range, so a half that the SAH splits again and finds no free lane becomes a node of its own: a few more
+        // nodes (bvh8 armadillo 1471 -> 1477) for a lower SAH cost (bvh8: sphere20k 12.7 -> 11.2, armadillo
+        // 9.43 -> 8.90, overlap 14.8 -> 13.7). Single-ray kernel, one thread, in-process interleaved, min of 15
+        // (camera / random / random any hit / shadow): sphere20k -3 / -5 / -9 / -13%, armadillo -2 / -2 / -0.5 /
+        // -2%, overlap +2.4 / +1.7 / +1.1 / +0.5%.
         for (int i = 0; i < count; ++i) {
           if (!sah_.multi_block(kids[i])) continue;
           const double area = kids[i].box.half_area();
