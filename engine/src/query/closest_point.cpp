@@ -22,6 +22,7 @@
 #include "bvh/bvh_scene.hpp"
 #include "math/closest_triangle.hpp"
 #include "meshquery/geometry.hpp"
+#include "query/closest_lanes.hpp"
 #include "query/closest_traversal.hpp"
 #include "simd/point_triangle_distance.hpp"
 
@@ -41,7 +42,7 @@ template <int W>
   const std::uint32_t real = ~simd::movemask<W>(simd::as_fmask<W>(prims == simd::vint<W>(-1))) & ((1u << W) - 1u);
   const V box = point_triangle_box_distance2<W>(blk, p);
   if ((~simd::movemask<W>(box > V(bound2)) & real) == 0) return 0;
-  const V d = simd::max<W>(point_triangle_distance2<W>(blk, p), box);
+  const V d = simd::max<W>(closest_lane_distance2<W>(blk, p), box);
   simd::store<W>(d2, d);
   return ~simd::movemask<W>(d > V(bound2)) & real;
 }
