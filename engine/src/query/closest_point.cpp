@@ -266,7 +266,6 @@ void BvhScene<W>::closest_points(std::span<const Vec3> points, std::span<Closest
   std::fill(out.begin(), out.end(), ClosestPoint{});  // non-finite points stay "not found"
   with_threads(options.threads, [&] {
     const ClosestFrames<W>* frames = closest_frames();  // computed on the first query, on these threads
-    const float root_magnitude = closest_root_magnitude<W>(arrays_.nodes[0]);
     const std::vector<std::uint32_t> order = morton_order(points);
     parallel_for(order.size(), 256, [&](std::size_t begin, std::size_t end) {
       SeedRing<W> recent;
@@ -274,7 +273,7 @@ void BvhScene<W>::closest_points(std::span<const Vec3> points, std::span<Closest
         const Vec3 p = points[order[k]];
         LaneRef<W> winner;
         out[order[k]] =
-            closest_eager(arrays_, frames, p, max_dist, closest_slack_at(root_magnitude, p), recent.nearest(p), winner);
+            closest_eager(arrays_, frames, p, max_dist, closest_slack(arrays_.nodes[0], p), recent.nearest(p), winner);
         recent.add(winner);
       }
     });

@@ -23,24 +23,6 @@
 
 namespace mq::detail {
 
-/// The largest coordinate magnitude of the root's child boxes (closest_slack's part that is the same for every point).
-template <int W>
-float closest_root_magnitude(const WideNode<W>& root) {
-  using V = simd::vfloat<W>;
-  const auto valid = simd::as_fmask<W>(simd::load_int<W>(root.child) != simd::vint<W>(-1));
-  const V lo = simd::max<W>(simd::max<W>(simd::abs<W>(simd::load<W>(root.lo_x)), simd::abs<W>(simd::load<W>(root.lo_y))),
-                            simd::abs<W>(simd::load<W>(root.lo_z)));
-  const V hi = simd::max<W>(simd::max<W>(simd::abs<W>(simd::load<W>(root.hi_x)), simd::abs<W>(simd::load<W>(root.hi_y))),
-                            simd::abs<W>(simd::load<W>(root.hi_z)));
-  return simd::reduce_max<W>(simd::select<W>(valid, simd::max<W>(lo, hi), V(0.0f)));
-}
-
-/// closest_slack from the root's magnitude (closest_root_magnitude, computed once per batch).
-inline float closest_slack_at(float root_magnitude, Vec3 p) {
-  const float m = std::max({std::fabs(p.x), std::fabs(p.y), std::fabs(p.z), root_magnitude});
-  return 1024.0f * FLT_EPSILON * m + 0x1p-60f;
-}
-
 /// Extra distance added to every bound before culling a box or filtering a SIMD lane, so that float rounding in
 /// the box and SIMD triangle distances can never cull a triangle whose scalar distance would win; results then
 /// depend only on the scalar reference, as in the naive scene. Box distances are within a few ulp of the
@@ -48,25 +30,30 @@ inline float closest_slack_at(float root_magnitude, Vec3 p) {
 /// float normal of a sliver is inaccurate, so its inside test and plane distance were off): up to 1800 ulp * m,
 /// beyond this slack, until thin triangles got a plane-free bound (simd/point_triangle_distance.hpp); since then
 /// at most 4.7 ulp * m over 4.8M stress lanes (slivers of relative height 1e-7..1 in every corner order, scales
-/// 1e-2..1e4, offsets 1e4); the leaf filter now used (query/closest_lanes.hpp) stays within 5% of the slack on its
-/// stress sets. The slack is 1024 ulp * m (1.2e-4 m), which costs nothing measurable: typical query
+/// 1e-2..1e4, offsets 1e4). The slack is 1024 ulp * m (1.2e-4 m), which costs nothing measurable: typical query
 /// distances are far larger. The absolute term 2^-60
 /// (~8.7e-19) keeps every squared bound a normal float: squared distances below ~1e-38 are subnormal and lose
 /// their relative precision, so distances under ~1e-19 are never culled and the reference decides them.
 template <int W>
 float closest_slack(const WideNode<W>& root, Vec3 p) {
-  return closest_slack_at(closest_root_magnitude<W>(root), p);
+  using V = simd::vfloat<W>;
+  const auto valid = simd::as_fmask<W>(simd::load_int<W>(root.child) != simd::vint<W>(-1));
+  const V lo = simd::max<W>(simd::max<W>(simd::abs<W>(simd::load<W>(root.lo_x)), simd::abs<W>(simd::load<W>(root.lo_y))),
+                            simd::abs<W>(simd::load<W>(root.lo_z)));
+  const V hi = simd::max<W>(simd::max<W>(simd::abs<W>(simd::load<W>(root.hi_x)), simd::abs<W>(simd::load<W>(root.hi_y))),
+                            simd::abs<W>(simd::load<W>(root.hi_z)));
+  const float box = simd::reduce_max<W>(simd::select<W>(valid, simd::max<W>(lo, hi), V(0.0f)));
+  const float m = std::max({std::fabs(p.x), std::fabs(p.y), std::fabs(p.z), box});
+  return 1024.0f * FLT_EPSILON * m + 0x1p-60f;
 }
 
-/// Starts loading the node or first leaf block of `ref` into cache (a hint; no effect on results). As many lines as
-/// the larger of the two takes, either way: a fixed count keeps the loop branch-free (a node's extra line is a harmless
-/// hint). Callgrind, sphere20k batch: -1.8% instructions and -3% modeled mispredicts against the per-kind count.
+/// Starts loading the node or first leaf block of `ref` into cache (a hint; no effect on results).
 template <int W>
 inline void prefetch_child(std::span<const WideNode<W>> nodes, std::span<const TriangleBlock<W>> blocks,
                            std::uint32_t ref) {
-  const char* at = ChildRef::is_leaf(ref) ? reinterpret_cast<const char*>(blocks.data() + ChildRef::first_block(ref))
-                                          : reinterpret_cast<const char*>(nodes.data() + ChildRef::node_index(ref));
-  constexpr std::size_t bytes = std::max(sizeof(TriangleBlock<W>), sizeof(WideNode<W>));
+  const char* at = ChildRef::is_leaf(ref) ? reinterpret_cast<const char*>(&blocks[ChildRef::first_block(ref)])
+                                          : reinterpret_cast<const char*>(&nodes[ChildRef::node_index(ref)]);
+  const std::size_t bytes = ChildRef::is_leaf(ref) ? sizeof(TriangleBlock<W>) : sizeof(WideNode<W>);
   for (std::size_t off = 0; off < bytes; off += 64) __builtin_prefetch(at + off);
 }
 
@@ -117,7 +104,7 @@ void traverse_nearest(std::span<const WideNode<W>> nodes, std::span<const Triang
         ref = top[n - 1].ref;
         // The second nearest is the likeliest next pop: start its cache misses now (armadillo, uniform points, CPU
         // time: -3.5% at 52K triangles, -10% at 832K; prefetching the third too gained nothing more).
-        prefetch_child<W>(nodes, blocks, top[n - 2].ref);
+        if (n > 1) prefetch_child<W>(nodes, blocks, top[n - 2].ref);
         stack.advance(std::size_t(n - 1));
         continue;
       }
