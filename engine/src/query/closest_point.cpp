@@ -16,6 +16,7 @@
 #include <cassert>
 #include <cmath>
 #include <cstdint>
+#include <utility>
 #include <vector>
 
 #include "build/executor.hpp"
@@ -202,8 +203,8 @@ inline std::uint32_t morton_code(Vec3 p, const DVec3& lo, const DVec3& inv_exten
 
 /// Indices of the finite points, sorted along a Morton curve over their bounding box (ties by index). Run on the
 /// caller's threads (inside with_threads): it was the serial 2.6% of a 2-thread batch of 8192 points (sphere20k,
-/// callgrind). Every step is exact or per point (box min/max, codes) and the keys are unique, so the order is the
-/// same for any thread count or chunking.
+/// callgrind). Every step is exact or per point (box min/max, codes) and the sort is stable (ties by index), so the order
+/// is the same for any thread count or chunking.
 std::vector<std::uint32_t> morton_order(std::span<const Vec3> points) {
   constexpr std::size_t grain = 2048;
   const std::size_t n = points.size();
@@ -219,29 +220,36 @@ std::vector<std::uint32_t> morton_order(std::span<const Vec3> points) {
   for (const Aabb& b : part)
     if (!b.is_empty()) box.grow(b);
   if (box.is_empty()) return {};
-  // Key: code in the high half, index in the low half; non-finite points get a code above every Morton code, so
-  // they sort last and are dropped.
-  constexpr std::uint64_t no_code = 0xFFFFFFFFull << 32;
+  // Codes, with a code above every Morton code for the non-finite points, so they sort last and are dropped.
+  constexpr std::uint32_t no_code = 0xFFFFFFFFu;
   const DVec3 lo(box.lo), hi(box.hi);
   auto inv = [](double extent) { return extent > 0.0 ? 1.0 / extent : 0.0; };  // a flat box: one code per axis
   const DVec3 inv_extent{inv(hi.x - lo.x), inv(hi.y - lo.y), inv(hi.z - lo.z)};
-  std::vector<std::uint64_t> keys(n);
+  std::vector<std::uint32_t> code(n);
   parallel_for(n, grain, [&](std::size_t begin, std::size_t end) {
     for (std::size_t i = begin; i < end; ++i)
-      keys[i] = (is_finite(points[i]) ? std::uint64_t(morton_code(points[i], lo, inv_extent)) << 32 : no_code) | i;
+      code[i] = is_finite(points[i]) ? morton_code(points[i], lo, inv_extent) : no_code;
   });
-  if (n >= 2 * grain) {  // two halves sorted in parallel, then merged
-    const auto mid = keys.begin() + std::ptrdiff_t(n / 2);
-    parallel_invoke([&] { std::sort(keys.begin(), mid); }, [&] { std::sort(mid, keys.end()); });
-    std::inplace_merge(keys.begin(), mid, keys.end());
-  } else {
-    std::sort(keys.begin(), keys.end());
+  // Stable LSD radix sort of the indices by code, 3 passes of 11 bits (ties keep index order): O(n), against
+  // std::sort's 2.3% of a one-thread batch of 8192 points (armadillo, perf).
+  constexpr int bits = 11;
+  constexpr std::uint32_t buckets = 1u << bits;
+  std::vector<std::uint32_t> order(n), scratch(n), count(buckets);
+  for (std::size_t i = 0; i < n; ++i) order[i] = std::uint32_t(i);
+  for (int shift = 0; shift < 32; shift += bits) {
+    std::fill(count.begin(), count.end(), 0u);
+    for (std::size_t i = 0; i < n; ++i) ++count[(code[i] >> shift) & (buckets - 1)];
+    std::uint32_t sum = 0;
+    for (std::uint32_t& c : count) sum += std::exchange(c, sum);  // exclusive prefix sums: each bucket's start
+    for (std::size_t k = 0; k < n; ++k) {
+      const std::uint32_t i = order[k];
+      scratch[count[(code[i] >> shift) & (buckets - 1)]++] = i;
+    }
+    order.swap(scratch);
   }
-  const std::size_t finite = std::size_t(std::lower_bound(keys.begin(), keys.end(), no_code) - keys.begin());
-  std::vector<std::uint32_t> order(finite);
-  parallel_for(finite, grain, [&](std::size_t begin, std::size_t end) {
-    for (std::size_t k = begin; k < end; ++k) order[k] = std::uint32_t(keys[k]);
-  });
+  std::size_t finite = n;
+  while (finite > 0 && code[order[finite - 1]] == no_code) --finite;
+  order.resize(finite);
   return order;
 }
 
