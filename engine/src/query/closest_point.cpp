@@ -26,6 +26,7 @@
 #include "query/closest_lanes.hpp"
 #include "query/closest_traversal.hpp"
 #include "simd/point_triangle_distance.hpp"
+#include "simd/point_triangle_exact.hpp"
 
 namespace mq::detail {
 
@@ -76,23 +77,27 @@ struct LaneRef {
   int lane = 0;
 };
 
-/// The running answer: the reference result of the best lane so far, with the naive scene's rule.
+/// The reference's squared distance from pd to lane i of blk (a real lane).
+template <int W>
+double reference_distance2(const TriangleBlock<W>& blk, int i, const DVec3& pd) {
+  const Triangle t = lane_triangle(blk, i);
+  return closest_point_on_triangle_d(pd, DVec3(t.v0), DVec3(t.v1), DVec3(t.v2)).dist2;
+}
+
+/// The running answer: the best lane so far by the naive scene's rule (smallest reference squared distance, ties
+/// to the smaller prim id). Real lanes hold only usable triangles (the reference's precondition): the builder stores
+/// no other (build/prim_refs.cpp, is_buildable) and a tree file that does is rejected on load at either validation
+/// level (io/bvh_integrity.cpp, io/bvh_validation.cpp).
 template <int W>
 struct Best {
-  TrianglePointD r;  // dist2 = +inf
+  double dist2 = inf;
   std::uint32_t prim = invalid_prim;
   LaneRef<W> at;
 
-  /// Decides lane i of blk (a real lane) with the reference; true when it became the best. Real lanes hold only
-  /// usable triangles (the reference's precondition): the builder stores no other (build/prim_refs.cpp,
-  /// is_buildable) and a tree file that does is rejected on load at either validation level (io/bvh_integrity.cpp,
-  /// io/bvh_validation.cpp); testing it again here cost 3% of a query's instructions.
-  bool offer(const TriangleBlock<W>& blk, int i, const DVec3& pd) {
-    const Triangle t = lane_triangle(blk, i);
-    assert(is_usable(t.v0) && is_usable(t.v1) && is_usable(t.v2));
-    const TrianglePointD q = closest_point_on_triangle_d(pd, DVec3(t.v0), DVec3(t.v1), DVec3(t.v2));
-    if (q.dist2 < r.dist2 || (q.dist2 == r.dist2 && blk.prim[i] < prim)) {
-      r = q;
+  /// Offers lane i of blk at its reference squared distance d2; true when it became the best.
+  bool offer(const TriangleBlock<W>& blk, int i, double d2) {
+    if (d2 < dist2 || (d2 == dist2 && blk.prim[i] < prim)) {
+      dist2 = d2;
       prim = blk.prim[i];
       at = {&blk, i};
       return true;
@@ -100,14 +105,22 @@ struct Best {
     return false;
   }
 
-  ClosestPoint result(float max_dist) const { return to_closest_point(r, prim, max_dist); }
+  /// The answer: the reference's closest point on the winning lane (computed once per query).
+  ClosestPoint result(const DVec3& pd, float max_dist) const {
+    if (at.block == nullptr) return ClosestPoint{};
+    const Triangle t = lane_triangle(*at.block, at.lane);
+    const TrianglePointD r = closest_point_on_triangle_d(pd, DVec3(t.v0), DVec3(t.v1), DVec3(t.v2));
+    assert(r.dist2 == dist2);
+    return to_closest_point(r, prim, max_dist);
+  }
 };
 
-/// Nearest-first traversal; the reference decides every lane that may beat the current best. Exact as long as the
-/// SIMD distance never exceeds the reference by more than `slack` (see closest_slack).
-/// `seed` (optional) is any real lane, decided first: its reference distance bounds the search from the start.
-/// The rule is order-independent and every lane that could beat or tie the seed is still visited, so the answer
-/// is the same with any seed or none. Writes the winning lane to `winner` (block null when nothing was found).
+/// Nearest-first traversal; every lane that may beat the current best is decided by its reference distance (all
+/// candidate lanes of a block in one double-SIMD call, simd/point_triangle_exact.hpp, bitwise the scalar
+/// reference's). Exact as long as the float filters never exceed the reference by more than `slack` (see
+/// closest_slack). `seed` (optional) is any real lane, decided first: its reference distance bounds the search from
+/// the start. The rule is order-independent and every lane that could beat or tie the seed is still visited, so the
+/// answer is the same with any seed or none. Writes the winning lane to `winner` (block null when nothing was found).
 template <int W>
 ClosestPoint closest_eager(const BvhArrays<W>& a, const ClosestFrames<W>* frames, Vec3 p, float max_dist, float slack,
                            LaneRef<W> seed, LaneRef<W>& winner) {
@@ -115,31 +128,27 @@ ClosestPoint closest_eager(const BvhArrays<W>& a, const ClosestFrames<W>* frames
   Best<W> best;
   float bound = max_dist + slack;
   float bound2 = bound * bound;
-  auto decide = [&](const TriangleBlock<W>& blk, int i) {
-    if (best.offer(blk, i, pd)) {
-      bound = std::min(max_dist, float(std::sqrt(best.r.dist2))) + slack;
-      bound2 = bound * bound;
-    }
+  auto tighten = [&] {
+    bound = std::min(max_dist, float(std::sqrt(best.dist2))) + slack;
+    bound2 = bound * bound;
   };
-  if (seed.block != nullptr) decide(*seed.block, seed.lane);
+  if (seed.block != nullptr && best.offer(*seed.block, seed.lane, reference_distance2(*seed.block, seed.lane, pd)))
+    tighten();
   traverse_nearest<W>(a.nodes, a.blocks, frames_data(frames), p, bound2, [&](const TriangleBlock<W>& blk) {
     alignas(64) float d2[W];
     std::uint32_t bits = candidate_lanes(blk, p, bound2, d2);
     if (bits == 0) return;
-    if (simd::clear_first(bits) != 0) {
-      // Several candidates: decide the nearest first, so that the bound it sets spares the reference for the
-      // others (armadillo, uniform points: 11.7 -> ~10 reference calls per query).
-      const int i = nearest_lane<W>(d2, bits);
-      decide(blk, i);
-      bits &= ~(1u << i);
-    }
+    alignas(64) double e2[W];
+    exact_lane_distance2<W>(blk, pd, bits, e2);
+    bool improved = false;
     for (; bits != 0; bits = simd::clear_first(bits)) {
       const int i = simd::first_bit(bits);
-      if (!(d2[i] > bound2)) decide(blk, i);  // else overtaken by a lane of this block
+      improved |= best.offer(blk, i, e2[i]);
     }
+    if (improved) tighten();
   });
   winner = best.at;
-  return best.result(max_dist);
+  return best.result(pd, max_dist);
 }
 
 /// The winning lanes of a batch's last W queries (in Morton order, distinct prims), copied into one block, so that

@@ -1,0 +1,121 @@
+// The double-SIMD reference distance of a leaf block (simd/point_triangle_exact.hpp): bitwise the scalar reference's
+// squared distance (math/closest_triangle.cpp) on every lane, for well-shaped, thin, sliver and degenerate
+// triangles, with points on corners, edges and faces, near and far, at every scale; and only the requested lanes'
+// chunks are needed.
+#include <doctest/doctest.h>
+
+#include <cmath>
+#include <cstdint>
+#include <cstring>
+
+#include "bvh/triangle_block.hpp"
+#include "math/closest_triangle.hpp"
+#include "meshquery/meshquery.hpp"
+#include "simd/point_triangle_exact.hpp"
+#include "support/scenes.hpp"
+
+namespace {
+
+using namespace mq::detail;
+
+template <int N>
+struct Width {
+  static constexpr int value = N;
+};
+
+template <int W>
+void put_lane(TriangleBlock<W>& b, int i, const mq::Triangle& t) {
+  b.v0_x[i] = t.v0.x, b.v0_y[i] = t.v0.y, b.v0_z[i] = t.v0.z;
+  b.v1_x[i] = t.v1.x, b.v1_y[i] = t.v1.y, b.v1_z[i] = t.v1.z;
+  b.v2_x[i] = t.v2.x, b.v2_y[i] = t.v2.y, b.v2_z[i] = t.v2.z;
+  b.prim[i] = std::uint32_t(i);
+}
+
+bool same_bits(double a, double b) { return std::memcmp(&a, &b, sizeof a) == 0; }
+
+/// Every lane of blk at p against the scalar reference, bit for bit; returns the number of lanes checked.
+template <int W>
+int check_exact(const TriangleBlock<W>& blk, const mq::Triangle (&tri)[W], mq::Vec3 p) {
+  alignas(64) double d2[W];
+  exact_lane_distance2<W>(blk, DVec3(p), (1u << W) - 1u, d2);
+  for (int i = 0; i < W; ++i) {
+    const double r = closest_point_on_triangle_d(DVec3(p), DVec3(tri[i].v0), DVec3(tri[i].v1), DVec3(tri[i].v2)).dist2;
+    CAPTURE(i);
+    CAPTURE(r);
+    CAPTURE(d2[i]);
+    REQUIRE(same_bits(d2[i], r));
+  }
+  return W;
+}
+
+}  // namespace
+
+TEST_CASE_TEMPLATE("closest exact: the block's double-SIMD distance is the scalar reference's, bitwise", T, Width<4>,
+                   Width<8>) {
+  constexpr int W = T::value;
+  mq::test::Rng rng(31);
+  int checked = 0;
+  for (float scale : {1e-30f, 1e-12f, 1e-3f, 1.0f, 1e3f, 1e9f, 1e18f, 1e30f}) {
+    for (float offset : {0.0f, 1e3f}) {
+      CAPTURE(scale);
+      CAPTURE(offset);
+      for (int trial = 0; trial < 500; ++trial) {
+        TriangleBlock<W> blk{};
+        mq::Triangle tri[W];
+        const mq::Vec3 o{offset * scale, -0.5f * offset * scale, 0.25f * offset * scale};
+        for (int i = 0; i < W; ++i) {
+          auto corner = [&] { return o + mq::Vec3{rng.uniform(-1, 1), rng.uniform(-1, 1), rng.uniform(-1, 1)} * scale; };
+          mq::Triangle t{corner(), corner(), corner()};
+          const int kind = int(rng.below(7));
+          if (kind == 1) t.v2 = t.v0 + (t.v1 - t.v0) * rng.uniform(0, 1) + mq::Vec3{0, 1e-6f * scale, 0};  // sliver
+          if (kind == 2) t.v1 = t.v0;                                                                         // a = b
+          if (kind == 3) t.v2 = t.v0 + (t.v1 - t.v0) * 2.0f;                                                  // collinear
+          if (kind == 4) t.v2 = t.v1;                                                                         // b = c
+          if (kind == 5) t = {t.v0, t.v0, t.v0};                                                              // a point
+          if (kind == 6) t.v2 = t.v0 + (t.v1 - t.v0) * 0.5f + rng.direction() * (1e-7f * scale);              // thin
+          tri[i] = t;
+          put_lane(blk, i, t);
+        }
+        const mq::Triangle& t0 = tri[rng.below(W)];
+        const float s = rng.uniform(0, 1), u = rng.uniform(0, 1 - s);
+        const mq::Vec3 on = t0.v0 + (t0.v1 - t0.v0) * s + (t0.v2 - t0.v0) * u;
+        mq::Vec3 p;
+        switch (rng.below(7)) {
+          case 0: p = on; break;
+          case 1: p = on + rng.direction() * (1e-4f * scale); break;
+          case 2: p = o + rng.direction() * (rng.uniform(1, 100) * scale); break;
+          case 3: p = t0.v1; break;                                   // exactly a corner
+          case 4: p = (t0.v0 + t0.v2) * 0.5f; break;                  // on an edge
+          case 5: p = t0.v2 + rng.direction() * (rng.uniform(0, 1) * scale); break;
+          default: p = on + mq::cross(t0.v1 - t0.v0, t0.v2 - t0.v0) * (1.0f / scale); break;  // above a face
+        }
+        if (!mq::is_finite(p)) continue;
+        checked += check_exact<W>(blk, tri, p);
+      }
+    }
+  }
+  MESSAGE("lanes checked bitwise: " << checked);
+  CHECK(checked > 0);
+}
+
+TEST_CASE_TEMPLATE("closest exact: on a real mesh, every lane of every block at many points", T, Width<4>, Width<8>) {
+  constexpr int W = T::value;
+  mq::test::Rng rng(37);
+  // Neighbouring triangles of a sphere share corners and edges: the ties the query decides by prim id.
+  const mq::Mesh mesh = mq::test::sphere(12, 16);
+  const std::size_t n = mesh.triangle_count();
+  int checked = 0;
+  for (int trial = 0; trial < 300; ++trial) {
+    TriangleBlock<W> blk{};
+    mq::Triangle tri[W];
+    const std::size_t first = rng.below(std::uint32_t(n));
+    for (int i = 0; i < W; ++i) {
+      tri[i] = mesh.triangle(std::uint32_t((first + std::size_t(i)) % n));
+      put_lane(blk, i, tri[i]);
+    }
+    const mq::Vec3 p = rng.direction() * rng.uniform(0.0f, 2.5f);
+    checked += check_exact<W>(blk, tri, p);
+    checked += check_exact<W>(blk, tri, tri[rng.below(W)].v0);
+  }
+  CHECK(checked == 2 * 300 * W);
+}
