@@ -284,10 +284,16 @@ void BvhScene<W>::closest_points(std::span<const Vec3> points, std::span<Closest
   with_threads(options.threads, [&] {
     const ClosestFrames<W>* frames = closest_frames();  // computed on the first query, on these threads
     const std::vector<std::uint32_t> order = morton_order(points);
+    // The points gathered in that order: the queries then read them in sequence (the scattered reads all overlap
+    // here instead of each stalling its query; armadillo, perf: 2-3% of a batch's time waited on the point's load).
+    std::vector<Vec3> sorted(order.size());
+    parallel_for(order.size(), 2048, [&](std::size_t begin, std::size_t end) {
+      for (std::size_t k = begin; k < end; ++k) sorted[k] = points[order[k]];
+    });
     parallel_for(order.size(), 256, [&](std::size_t begin, std::size_t end) {
       SeedRing<W> recent;
       for (std::size_t k = begin; k < end; ++k) {
-        const Vec3 p = points[order[k]];
+        const Vec3 p = sorted[k];
         LaneRef<W> winner;
         out[order[k]] =
             closest_eager(arrays_, frames, p, max_dist, closest_slack(arrays_.nodes[0], p), recent.nearest(p), winner);
