@@ -34,11 +34,13 @@ void put_lane(TriangleBlock<W>& b, int i, const mq::Triangle& t) {
 bool same_bits(double a, double b) { return std::memcmp(&a, &b, sizeof a) == 0; }
 
 /// Every lane of blk at p against the scalar reference, bit for bit; returns the number of lanes checked.
+/// `need`: the lanes asked for (the kernel skips the later regions when every asked lane is settled earlier).
 template <int W>
-int check_exact(const TriangleBlock<W>& blk, const mq::Triangle (&tri)[W], mq::Vec3 p) {
+int check_exact(const TriangleBlock<W>& blk, const mq::Triangle (&tri)[W], mq::Vec3 p, std::uint32_t need = (1u << W) - 1u) {
   alignas(64) double d2[W];
-  exact_lane_distance2<W>(blk, DVec3(p), (1u << W) - 1u, d2);
+  exact_lane_distance2<W>(blk, DVec3(p), need, d2);
   for (int i = 0; i < W; ++i) {
+    if ((need >> i & 1u) == 0) continue;
     const double r = closest_point_on_triangle_d(DVec3(p), DVec3(tri[i].v0), DVec3(tri[i].v1), DVec3(tri[i].v2)).dist2;
     CAPTURE(i);
     CAPTURE(r);
@@ -91,6 +93,9 @@ TEST_CASE_TEMPLATE("closest exact: the block's double-SIMD distance is the scala
         }
         if (!mq::is_finite(p)) continue;
         checked += check_exact<W>(blk, tri, p);
+        const std::uint32_t one = 1u << rng.below(W);  // a single lane, and a random subset
+        check_exact<W>(blk, tri, p, one);
+        check_exact<W>(blk, tri, p, std::uint32_t(rng.below(1u << W)) | one);
       }
     }
   }
@@ -116,6 +121,7 @@ TEST_CASE_TEMPLATE("closest exact: on a real mesh, every lane of every block at 
     const mq::Vec3 p = rng.direction() * rng.uniform(0.0f, 2.5f);
     checked += check_exact<W>(blk, tri, p);
     checked += check_exact<W>(blk, tri, tri[rng.below(W)].v0);
+    check_exact<W>(blk, tri, p, std::uint32_t(rng.below(1u << W)) | 1u);
   }
   CHECK(checked == 2 * 300 * W);
 }

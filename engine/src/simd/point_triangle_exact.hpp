@@ -91,9 +91,24 @@ inline vdouble<D> segment_dist2(const V3<D>& p, const V3<D>& a, const V3<D>& b, 
   return dot(r, r);
 }
 
-/// closest_point_on_triangle_d(p, a, b, c).dist2 for D lanes (finite inputs).
+/// Bit i set <=> lane i of m is true.
 template <int D>
-inline vdouble<D> triangle_dist2(const V3<D>& p, const V3<D>& a, const V3<D>& b, const V3<D>& c) {
+inline std::uint32_t bits_of(const xsimd::batch_bool<double, typename DoubleArch<D>::type>& m) {
+  if constexpr (D == 4) {
+    return static_cast<std::uint32_t>(_mm256_movemask_pd(m));
+  } else {
+#if defined(__AVX512F__)
+    return static_cast<std::uint32_t>(static_cast<__mmask8>(m));
+#endif
+  }
+}
+
+/// closest_point_on_triangle_d(p, a, b, c).dist2 for the lanes of `need` (a bit set; the other lanes: unspecified),
+/// finite inputs. The regions are tried in the reference's order, and the later (dearer: the interior's two divisions,
+/// the edges' three) only when some needed lane is not settled yet: the ties around a closest corner, the most
+/// common candidates, are all settled by the corner tests.
+template <int D>
+inline vdouble<D> triangle_dist2(const V3<D>& p, const V3<D>& a, const V3<D>& b, const V3<D>& c, std::uint32_t need) {
   const vdouble<D> zero(0.0), one(1.0);
   const V3<D> ab = b - a, ac = c - a, ap = p - a;
   // (0) Vertex regions, in the reference's order a, b, c.
@@ -102,24 +117,30 @@ inline vdouble<D> triangle_dist2(const V3<D>& p, const V3<D>& a, const V3<D>& b,
   const auto at_b = (dot(bp, ab) >= zero) & (dot(bp, bc) <= zero);
   const V3<D> cp = p - c;
   const auto at_c = (dot(cp, ac) >= zero) & (dot(cp, bc) >= zero);
+  vdouble<D> d = xsimd::select(at_c, dot(cp, cp), vdouble<D>(0.0));
+  d = xsimd::select(at_b, dot(bp, bp), d);
+  d = xsimd::select(at_a, dot(ap, ap), d);
+  const auto corner = at_a | at_b | at_c;
+  if ((bits_of<D>(corner) & need) == need) return d;
   // (1) Interior projection, where the plane is well defined.
   const V3<D> n = cross(ab, ac);
   const vdouble<D> nn = dot(n, n);
   const auto plane = nn > vdouble<D>(1e-16) * dot(ab, ab) * dot(ac, ac);
   const vdouble<D> beta = dot(cross(ap, ac), n) / nn;
   const vdouble<D> gamma = dot(cross(ab, ap), n) / nn;
-  const auto inside = plane & (beta >= zero) & (gamma >= zero) & (beta + gamma <= one);
+  const auto inside = (!corner) & plane & (beta >= zero) & (gamma >= zero) & (beta + gamma <= one);
   const V3<D> q = a + ab * beta + ac * gamma;
   const V3<D> dq = p - q;
-  const vdouble<D> d_inside = dot(dq, dq);
+  d = xsimd::select(inside, dot(dq, dq), d);
+  const auto settled = corner | inside;
+  if ((bits_of<D>(settled) & need) == need) return d;
   // (2) The edges ab, ac, bc; the nearest (the value is the same whichever of equal ones the reference keeps).
   vdouble<D> e = segment_dist2(p, a, b, ab, ap);
   const vdouble<D> e_ac = segment_dist2(p, a, c, ac, ap);
   e = xsimd::select(e_ac < e, e_ac, e);
   const vdouble<D> e_bc = segment_dist2(p, b, c, bc, bp);
   e = xsimd::select(e_bc < e, e_bc, e);
-  return xsimd::select(at_a, dot(ap, ap),
-                       xsimd::select(at_b, dot(bp, bp), xsimd::select(at_c, dot(cp, cp), xsimd::select(inside, d_inside, e))));
+  return xsimd::select(settled, d, e);
 }
 
 }  // namespace exact_lanes
@@ -138,7 +159,7 @@ template <int W>
     const exact_lanes::V3<D> a{load_widen<D>(blk.v0_x + k), load_widen<D>(blk.v0_y + k), load_widen<D>(blk.v0_z + k)};
     const exact_lanes::V3<D> b{load_widen<D>(blk.v1_x + k), load_widen<D>(blk.v1_y + k), load_widen<D>(blk.v1_z + k)};
     const exact_lanes::V3<D> c{load_widen<D>(blk.v2_x + k), load_widen<D>(blk.v2_y + k), load_widen<D>(blk.v2_z + k)};
-    exact_lanes::triangle_dist2<D>(pv, a, b, c).store_unaligned(out + k);
+    exact_lanes::triangle_dist2<D>(pv, a, b, c, (lanes >> k) & ((1u << D) - 1u)).store_unaligned(out + k);
   }
 }
 
