@@ -16,14 +16,17 @@
 #include <cassert>
 #include <cmath>
 #include <cstdint>
+#include <utility>
 #include <vector>
 
 #include "build/executor.hpp"
 #include "bvh/bvh_scene.hpp"
 #include "math/closest_triangle.hpp"
 #include "meshquery/geometry.hpp"
+#include "query/closest_lanes.hpp"
 #include "query/closest_traversal.hpp"
 #include "simd/point_triangle_distance.hpp"
+#include "simd/point_triangle_exact.hpp"
 
 namespace mq::detail {
 
@@ -41,7 +44,7 @@ template <int W>
   const std::uint32_t real = ~simd::movemask<W>(simd::as_fmask<W>(prims == simd::vint<W>(-1))) & ((1u << W) - 1u);
   const V box = point_triangle_box_distance2<W>(blk, p);
   if ((~simd::movemask<W>(box > V(bound2)) & real) == 0) return 0;
-  const V d = simd::max<W>(point_triangle_distance2<W>(blk, p), box);
+  const V d = simd::max<W>(closest_lane_distance2<W>(blk, p), box);
   simd::store<W>(d2, d);
   return ~simd::movemask<W>(d > V(bound2)) & real;
 }
@@ -74,23 +77,27 @@ struct LaneRef {
   int lane = 0;
 };
 
-/// The running answer: the reference result of the best lane so far, with the naive scene's rule.
+/// The reference's squared distance from pd to lane i of blk (a real lane).
+template <int W>
+double reference_distance2(const TriangleBlock<W>& blk, int i, const DVec3& pd) {
+  const Triangle t = lane_triangle(blk, i);
+  return closest_point_on_triangle_d(pd, DVec3(t.v0), DVec3(t.v1), DVec3(t.v2)).dist2;
+}
+
+/// The running answer: the best lane so far by the naive scene's rule (smallest reference squared distance, ties
+/// to the smaller prim id). Real lanes hold only usable triangles (the reference's precondition): the builder stores
+/// no other (build/prim_refs.cpp, is_buildable) and a tree file that does is rejected on load at either validation
+/// level (io/bvh_integrity.cpp, io/bvh_validation.cpp).
 template <int W>
 struct Best {
-  TrianglePointD r;  // dist2 = +inf
+  double dist2 = inf;
   std::uint32_t prim = invalid_prim;
   LaneRef<W> at;
 
-  /// Decides lane i of blk (a real lane) with the reference; true when it became the best. Real lanes hold only
-  /// usable triangles (the reference's precondition): the builder stores no other (build/prim_refs.cpp,
-  /// is_buildable) and a tree file that does is rejected on load at either validation level (io/bvh_integrity.cpp,
-  /// io/bvh_validation.cpp); testing it again here cost 3% of a query's instructions.
-  bool offer(const TriangleBlock<W>& blk, int i, const DVec3& pd) {
-    const Triangle t = lane_triangle(blk, i);
-    assert(is_usable(t.v0) && is_usable(t.v1) && is_usable(t.v2));
-    const TrianglePointD q = closest_point_on_triangle_d(pd, DVec3(t.v0), DVec3(t.v1), DVec3(t.v2));
-    if (q.dist2 < r.dist2 || (q.dist2 == r.dist2 && blk.prim[i] < prim)) {
-      r = q;
+  /// Offers lane i of blk at its reference squared distance d2; true when it became the best.
+  bool offer(const TriangleBlock<W>& blk, int i, double d2) {
+    if (d2 < dist2 || (d2 == dist2 && blk.prim[i] < prim)) {
+      dist2 = d2;
       prim = blk.prim[i];
       at = {&blk, i};
       return true;
@@ -98,14 +105,22 @@ struct Best {
     return false;
   }
 
-  ClosestPoint result(float max_dist) const { return to_closest_point(r, prim, max_dist); }
+  /// The answer: the reference's closest point on the winning lane (computed once per query).
+  ClosestPoint result(const DVec3& pd, float max_dist) const {
+    if (at.block == nullptr) return ClosestPoint{};
+    const Triangle t = lane_triangle(*at.block, at.lane);
+    const TrianglePointD r = closest_point_on_triangle_d(pd, DVec3(t.v0), DVec3(t.v1), DVec3(t.v2));
+    assert(r.dist2 == dist2);
+    return to_closest_point(r, prim, max_dist);
+  }
 };
 
-/// Nearest-first traversal; the reference decides every lane that may beat the current best. Exact as long as the
-/// SIMD distance never exceeds the reference by more than `slack` (see closest_slack).
-/// `seed` (optional) is any real lane, decided first: its reference distance bounds the search from the start.
-/// The rule is order-independent and every lane that could beat or tie the seed is still visited, so the answer
-/// is the same with any seed or none. Writes the winning lane to `winner` (block null when nothing was found).
+/// Nearest-first traversal; every lane that may beat the current best is decided by its reference distance (all
+/// candidate lanes of a block in one double-SIMD call, simd/point_triangle_exact.hpp, bitwise the scalar
+/// reference's). Exact as long as the float filters never exceed the reference by more than `slack` (see
+/// closest_slack). `seed` (optional) is any real lane, decided first: its reference distance bounds the search from
+/// the start. The rule is order-independent and every lane that could beat or tie the seed is still visited, so the
+/// answer is the same with any seed or none. Writes the winning lane to `winner` (block null when nothing was found).
 template <int W>
 ClosestPoint closest_eager(const BvhArrays<W>& a, const ClosestFrames<W>* frames, Vec3 p, float max_dist, float slack,
                            LaneRef<W> seed, LaneRef<W>& winner) {
@@ -113,31 +128,27 @@ ClosestPoint closest_eager(const BvhArrays<W>& a, const ClosestFrames<W>* frames
   Best<W> best;
   float bound = max_dist + slack;
   float bound2 = bound * bound;
-  auto decide = [&](const TriangleBlock<W>& blk, int i) {
-    if (best.offer(blk, i, pd)) {
-      bound = std::min(max_dist, float(std::sqrt(best.r.dist2))) + slack;
-      bound2 = bound * bound;
-    }
+  auto tighten = [&] {
+    bound = std::min(max_dist, float(std::sqrt(best.dist2))) + slack;
+    bound2 = bound * bound;
   };
-  if (seed.block != nullptr) decide(*seed.block, seed.lane);
+  if (seed.block != nullptr && best.offer(*seed.block, seed.lane, reference_distance2(*seed.block, seed.lane, pd)))
+    tighten();
   traverse_nearest<W>(a.nodes, a.blocks, frames_data(frames), p, bound2, [&](const TriangleBlock<W>& blk) {
     alignas(64) float d2[W];
     std::uint32_t bits = candidate_lanes(blk, p, bound2, d2);
     if (bits == 0) return;
-    if (simd::clear_first(bits) != 0) {
-      // Several candidates: decide the nearest first, so that the bound it sets spares the reference for the
-      // others (armadillo, uniform points: 11.7 -> ~10 reference calls per query).
-      const int i = nearest_lane<W>(d2, bits);
-      decide(blk, i);
-      bits &= ~(1u << i);
-    }
+    alignas(64) double e2[W];
+    exact_lane_distance2<W>(blk, pd, bits, e2);
+    bool improved = false;
     for (; bits != 0; bits = simd::clear_first(bits)) {
       const int i = simd::first_bit(bits);
-      if (!(d2[i] > bound2)) decide(blk, i);  // else overtaken by a lane of this block
+      improved |= best.offer(blk, i, e2[i]);
     }
+    if (improved) tighten();
   });
   winner = best.at;
-  return best.result(max_dist);
+  return best.result(pd, max_dist);
 }
 
 /// The winning lanes of a batch's last W queries (in Morton order, distinct prims), copied into one block, so that
@@ -201,8 +212,8 @@ inline std::uint32_t morton_code(Vec3 p, const DVec3& lo, const DVec3& inv_exten
 
 /// Indices of the finite points, sorted along a Morton curve over their bounding box (ties by index). Run on the
 /// caller's threads (inside with_threads): it was the serial 2.6% of a 2-thread batch of 8192 points (sphere20k,
-/// callgrind). Every step is exact or per point (box min/max, codes) and the keys are unique, so the order is the
-/// same for any thread count or chunking.
+/// callgrind). Every step is exact or per point (box min/max, codes) and the sort is stable (ties by index), so the order
+/// is the same for any thread count or chunking.
 std::vector<std::uint32_t> morton_order(std::span<const Vec3> points) {
   constexpr std::size_t grain = 2048;
   const std::size_t n = points.size();
@@ -218,29 +229,36 @@ std::vector<std::uint32_t> morton_order(std::span<const Vec3> points) {
   for (const Aabb& b : part)
     if (!b.is_empty()) box.grow(b);
   if (box.is_empty()) return {};
-  // Key: code in the high half, index in the low half; non-finite points get a code above every Morton code, so
-  // they sort last and are dropped.
-  constexpr std::uint64_t no_code = 0xFFFFFFFFull << 32;
+  // Codes, with a code above every Morton code for the non-finite points, so they sort last and are dropped.
+  constexpr std::uint32_t no_code = 0xFFFFFFFFu;
   const DVec3 lo(box.lo), hi(box.hi);
   auto inv = [](double extent) { return extent > 0.0 ? 1.0 / extent : 0.0; };  // a flat box: one code per axis
   const DVec3 inv_extent{inv(hi.x - lo.x), inv(hi.y - lo.y), inv(hi.z - lo.z)};
-  std::vector<std::uint64_t> keys(n);
+  std::vector<std::uint32_t> code(n);
   parallel_for(n, grain, [&](std::size_t begin, std::size_t end) {
     for (std::size_t i = begin; i < end; ++i)
-      keys[i] = (is_finite(points[i]) ? std::uint64_t(morton_code(points[i], lo, inv_extent)) << 32 : no_code) | i;
+      code[i] = is_finite(points[i]) ? morton_code(points[i], lo, inv_extent) : no_code;
   });
-  if (n >= 2 * grain) {  // two halves sorted in parallel, then merged
-    const auto mid = keys.begin() + std::ptrdiff_t(n / 2);
-    parallel_invoke([&] { std::sort(keys.begin(), mid); }, [&] { std::sort(mid, keys.end()); });
-    std::inplace_merge(keys.begin(), mid, keys.end());
-  } else {
-    std::sort(keys.begin(), keys.end());
+  // Stable LSD radix sort of the indices by code, 3 passes of 11 bits (ties keep index order): O(n), against
+  // std::sort's 2.3% of a one-thread batch of 8192 points (armadillo, perf).
+  constexpr int bits = 11;
+  constexpr std::uint32_t buckets = 1u << bits;
+  std::vector<std::uint32_t> order(n), scratch(n), count(buckets);
+  for (std::size_t i = 0; i < n; ++i) order[i] = std::uint32_t(i);
+  for (int shift = 0; shift < 32; shift += bits) {
+    std::fill(count.begin(), count.end(), 0u);
+    for (std::size_t i = 0; i < n; ++i) ++count[(code[i] >> shift) & (buckets - 1)];
+    std::uint32_t sum = 0;
+    for (std::uint32_t& c : count) sum += std::exchange(c, sum);  // exclusive prefix sums: each bucket's start
+    for (std::size_t k = 0; k < n; ++k) {
+      const std::uint32_t i = order[k];
+      scratch[count[(code[i] >> shift) & (buckets - 1)]++] = i;
+    }
+    order.swap(scratch);
   }
-  const std::size_t finite = std::size_t(std::lower_bound(keys.begin(), keys.end(), no_code) - keys.begin());
-  std::vector<std::uint32_t> order(finite);
-  parallel_for(finite, grain, [&](std::size_t begin, std::size_t end) {
-    for (std::size_t k = begin; k < end; ++k) order[k] = std::uint32_t(keys[k]);
-  });
+  std::size_t finite = n;
+  while (finite > 0 && code[order[finite - 1]] == no_code) --finite;
+  order.resize(finite);
   return order;
 }
 
@@ -266,10 +284,16 @@ void BvhScene<W>::closest_points(std::span<const Vec3> points, std::span<Closest
   with_threads(options.threads, [&] {
     const ClosestFrames<W>* frames = closest_frames();  // computed on the first query, on these threads
     const std::vector<std::uint32_t> order = morton_order(points);
+    // The points gathered in that order: the queries then read them in sequence (the scattered reads all overlap
+    // here instead of each stalling its query; armadillo, perf: 2-3% of a batch's time waited on the point's load).
+    std::vector<Vec3> sorted(order.size());
+    parallel_for(order.size(), 2048, [&](std::size_t begin, std::size_t end) {
+      for (std::size_t k = begin; k < end; ++k) sorted[k] = points[order[k]];
+    });
     parallel_for(order.size(), 256, [&](std::size_t begin, std::size_t end) {
       SeedRing<W> recent;
       for (std::size_t k = begin; k < end; ++k) {
-        const Vec3 p = points[order[k]];
+        const Vec3 p = sorted[k];
         LaneRef<W> winner;
         out[order[k]] =
             closest_eager(arrays_, frames, p, max_dist, closest_slack(arrays_.nodes[0], p), recent.nearest(p), winner);
