@@ -21,10 +21,11 @@ struct Width {
 
 /// A chain of `depth` nodes whose W child boxes all equal [-2, 2]^3: one lane links to the next node, the others
 /// are leaves sharing one block with one triangle (prim 0, in the plane z = 0). With equal entry distances the
-/// closest-hit kernel pops the last lane first and the any-hit kernel descends into the first: `inner_lane` is the
-/// lane it visits first, so each level leaves W - 1 entries on the stack.
+/// closest-hit kernel pops the last lane first: `inner_lane` is the lane it visits first, so each level leaves
+/// W - 1 entries on the stack. `inner_farther`: the inner lane's box starts at z = -1.5 instead, so rays along +z
+/// enter it last and the any-hit kernel (farthest child first) descends into it first, whatever its tie rule.
 template <int W>
-std::shared_ptr<const detail::BvhScene<W>> chain(int depth, int inner_lane) {
+std::shared_ptr<const detail::BvhScene<W>> chain(int depth, int inner_lane, bool inner_farther = false) {
   auto nodes = std::make_shared<std::vector<detail::WideNode<W>>>(depth);
   auto blocks = std::make_shared<std::vector<detail::TriangleBlock<W>>>(1);
   detail::TriangleBlock<W>& b = (*blocks)[0];
@@ -40,6 +41,7 @@ std::shared_ptr<const detail::BvhScene<W>> chain(int depth, int inner_lane) {
       n.lo_x[l] = n.lo_y[l] = n.lo_z[l] = -2;
       n.hi_x[l] = n.hi_y[l] = n.hi_z[l] = 2;
       const bool inner = l == inner_lane && d + 1 < depth;
+      if (inner && inner_farther) n.lo_z[l] = -1.5f;
       n.child[l] = inner ? detail::ChildRef::make_inner(static_cast<std::uint32_t>(d + 1))
                          : detail::ChildRef::make_leaf(0, 1);
       n.reserved[l] = 0;
@@ -87,7 +89,7 @@ TEST_CASE_TEMPLATE("interleaved ray kernel: a tree deeper than the stacks goes t
     CAPTURE(depth);
     for (const bool any_hit : {false, true}) {
       CAPTURE(any_hit);
-      const auto scene = chain<W>(depth, any_hit ? 0 : W - 1);
+      const auto scene = chain<W>(depth, any_hit ? 0 : W - 1, any_hit);
       const auto [got, done, slow] = run_kernel(*scene, rays, any_hit, [&](auto& on_done, auto& on_slow) {
         if (any_hit)
           detail::trace_interleaved<W, true, 3>(scene->arrays(), rays.data(), 0, rays.size(), on_done, on_slow);
@@ -123,7 +125,7 @@ TEST_CASE_TEMPLATE("one-at-a-time ray batch kernel: deep trees and robust-form r
     CAPTURE(depth);
     for (const bool any_hit : {false, true}) {
       CAPTURE(any_hit);
-      const auto scene = chain<W>(depth, any_hit ? 0 : W - 1);
+      const auto scene = chain<W>(depth, any_hit ? 0 : W - 1, any_hit);
       const auto [got, done, slow] = run_kernel(*scene, rays, any_hit, [&](auto& on_done, auto& on_slow) {
         if (any_hit)
           detail::trace_batch1<W, true>(scene->arrays(), rays.data(), 0, rays.size(), on_done, on_slow);

@@ -162,7 +162,30 @@ template <int W, bool AnyHit, bool Robust, bool Careful>
       }
       if constexpr (AnyHit) {
         // Three or more: descend into the farthest, push the others unsorted (sorting them costs more time
-        // than the order saves on random rays; the farthest first is what pays on shadow rays).
+        // than the order saves on random rays; the farthest first is what pays on shadow rays). Three and four:
+        // the farthest by compare-exchanges on packed (t, ref) keys (no reduction on the critical path).
+        const int third = first_bit(mask);
+        const std::uint32_t rest = clear_first(mask);
+        if (rest == 0 || clear_first(rest) == 0) {
+          std::uint64_t s0 = single_detail::entry_key(node.child[first], tn[first]);
+          std::uint64_t s1 = single_detail::entry_key(node.child[second], tn[second]);
+          std::uint64_t s2 = single_detail::entry_key(node.child[third], tn[third]);
+          single_detail::compare_exchange(s0, s1);
+          single_detail::compare_exchange(s0, s2);
+          if (rest != 0) {
+            const int fourth = first_bit(rest);
+            std::uint64_t s3 = single_detail::entry_key(node.child[fourth], tn[fourth]);
+            single_detail::compare_exchange(s0, s3);
+            stack[sp++] = single_detail::entry_of(s3);
+            single_detail::prefetch_child<W>(nodes, blocks, static_cast<std::uint32_t>(s3));
+          }
+          stack[sp++] = single_detail::entry_of(s1);
+          stack[sp++] = single_detail::entry_of(s2);
+          single_detail::prefetch_child<W>(nodes, blocks, static_cast<std::uint32_t>(s1));
+          single_detail::prefetch_child<W>(nodes, blocks, static_cast<std::uint32_t>(s2));
+          cur = static_cast<std::uint32_t>(s0);
+          return TracePass::running;
+        }
         const std::uint32_t hit = (1u << first) | (1u << second) | mask;
         const int far = single_detail::farthest_lane<W>(tnear, hit);
         for (std::uint32_t m = hit & ~(1u << far); m; m = clear_first(m)) {
