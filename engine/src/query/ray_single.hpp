@@ -150,13 +150,15 @@ template <int W, bool AnyHit, bool Robust, bool Careful>
         // Without a branch (which entry is nearer is a coin toss on incoherent rays): masks select the pair.
         const float t_a = tn[first], t_b = tn[second];
         const std::uint32_t c_a = node.child[first], c_b = node.child[second];
+        // Both children start loading now, before the compare picks the one to descend into.
+        single_detail::prefetch_child<W>(nodes, blocks, c_a);
+        single_detail::prefetch_child<W>(nodes, blocks, c_b);
         const bool swap = AnyHit ? t_b > t_a : t_b < t_a;
         const std::uint32_t m = 0u - static_cast<std::uint32_t>(swap);
         const std::uint32_t c_next = c_a ^ ((c_a ^ c_b) & m), c_later = c_next ^ c_a ^ c_b;
         const std::uint32_t ta_bits = std::bit_cast<std::uint32_t>(t_a), tb_bits = std::bit_cast<std::uint32_t>(t_b);
         const float t_later = std::bit_cast<float>(tb_bits ^ ((ta_bits ^ tb_bits) & m));
         stack[sp++] = {c_later, t_later};
-        single_detail::prefetch_child<W>(nodes, blocks, c_later);
         cur = c_next;
         return TracePass::running;
       }
@@ -170,19 +172,20 @@ template <int W, bool AnyHit, bool Robust, bool Careful>
           std::uint64_t s0 = single_detail::entry_key(node.child[first], tn[first]);
           std::uint64_t s1 = single_detail::entry_key(node.child[second], tn[second]);
           std::uint64_t s2 = single_detail::entry_key(node.child[third], tn[third]);
+          single_detail::prefetch_child<W>(nodes, blocks, node.child[first]);
+          single_detail::prefetch_child<W>(nodes, blocks, node.child[second]);
+          single_detail::prefetch_child<W>(nodes, blocks, node.child[third]);
           single_detail::compare_exchange(s0, s1);
           single_detail::compare_exchange(s0, s2);
           if (rest != 0) {
             const int fourth = first_bit(rest);
             std::uint64_t s3 = single_detail::entry_key(node.child[fourth], tn[fourth]);
+            single_detail::prefetch_child<W>(nodes, blocks, node.child[fourth]);
             single_detail::compare_exchange(s0, s3);
             stack[sp++] = single_detail::entry_of(s3);
-            single_detail::prefetch_child<W>(nodes, blocks, static_cast<std::uint32_t>(s3));
           }
           stack[sp++] = single_detail::entry_of(s1);
           stack[sp++] = single_detail::entry_of(s2);
-          single_detail::prefetch_child<W>(nodes, blocks, static_cast<std::uint32_t>(s1));
-          single_detail::prefetch_child<W>(nodes, blocks, static_cast<std::uint32_t>(s2));
           cur = static_cast<std::uint32_t>(s0);
           return TracePass::running;
         }
