@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 
+#include <unistd.h>
+
 #include "build/executor.hpp"
 #include "bvh/bvh_scene.hpp"
 #include "query/ray_batch1.hpp"
@@ -78,11 +80,24 @@ void occluded_packet(const BvhScene<W>& scene, std::span<const Ray> rays, std::u
 /// 8 / 12 in flight 0.86 / 1.07 / 1.24 / 1.25-1.28 (noisy), armadillo_s4 (13.3M) 0.87 / 1.34 / 1.53-1.60 (before
 /// prefetch_next took whole leaves).
 constexpr int in_flight = 8;
-/// Trees from this size up (nodes and triangle blocks; 4x a Zen 3 core's L2) are traversed with several rays in
-/// flight. Our/Embree CPU time, 8 in flight vs the plain loop, one thread: armadillo (2.6 MB) random closest
-/// 1.07-1.14 -> 1.16-1.56, random any 0.90-1.05 -> 1.19-1.37, shadow 1.39-1.61 -> 1.80-1.90; sphere20k (1.0 MB)
-/// random closest 0.79-0.87 -> 0.82-0.93, random any unchanged, shadow 0.78-0.81 -> 0.67-0.70 (hence the limit).
-constexpr std::size_t interleave_min_bytes = std::size_t{2} << 20;
+/// Trees from this size up (nodes and triangle blocks) are traversed with several rays in flight: 4x the L2 cache
+/// of a core (sysconf; 512 KiB when unknown, giving 2 MiB). Our/Embree CPU time, 8 in flight vs the plain loop, one
+/// thread. Zen 3 (512 KiB L2): armadillo (2.6 MB) random closest 1.07-1.14 -> 1.16-1.56, random any 0.90-1.05 ->
+/// 1.19-1.37, shadow 1.39-1.61 -> 1.80-1.90; sphere20k (1.0 MB) random closest 0.79-0.87 -> 0.82-0.93, random any
+/// unchanged, shadow 0.78-0.81 -> 0.67-0.70. Zen 5 (1 MiB L2), min of 3 runs, the other way round (plain loop vs 8
+/// in flight): armadillo random closest 0.97 -> 1.07, random any 0.94 -> 0.99, shadow 1.07 -> 1.25; sphere20k
+/// interleaved is slower still (0.91 / 0.87 / 0.75 against 1.01 / 1.03 / 1.02). So the limit follows the L2 size.
+std::size_t interleave_min_bytes() {
+  static const std::size_t bytes = [] {
+#ifdef _SC_LEVEL2_CACHE_SIZE  // glibc
+    const long l2 = ::sysconf(_SC_LEVEL2_CACHE_SIZE);
+#else
+    const long l2 = 0;
+#endif
+    return 4 * (l2 > 0 ? static_cast<std::size_t>(l2) : std::size_t{512} << 10);
+  }();
+  return bytes;
+}
 
 /// Whether a single-ray batch runs interleaved: only when the tree is well beyond the L2 cache and the rays
 /// are incoherent, so that each ray waits on memory and other rays' work can fill the wait. On a cache-resident
@@ -92,7 +107,7 @@ constexpr std::size_t interleave_min_bytes = std::size_t{2} << 20;
 template <int W>
 bool interleave(const BvhArrays<W>& bvh, std::span<const Ray> rays) {
   const std::size_t bytes = bvh.nodes.size() * sizeof(WideNode<W>) + bvh.blocks.size() * sizeof(TriangleBlock<W>);
-  return bytes >= interleave_min_bytes && !batch_looks_coherent(rays);
+  return bytes >= interleave_min_bytes() && !batch_looks_coherent(rays);
 }
 
 }  // namespace
