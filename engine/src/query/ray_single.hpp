@@ -108,6 +108,10 @@ template <int W>
                         : reinterpret_cast<const char*>(blocks + ChildRef::first_block(ref));
   constexpr int lines = static_cast<int>(std::min(sizeof(WideNode<W>), sizeof(TriangleBlock<W>)) / 64);
   for (int b = 0; b < lines; ++b) __builtin_prefetch(p + 64 * b);
+  // A leaf's block also ends with its prim ids, which the block test reads first (its valid-lane mask): that line
+  // too (for a node, the line of its first lane again, which costs nothing).
+  constexpr int tail = static_cast<int>(sizeof(TriangleBlock<W>) / 64) - 1;
+  if constexpr (tail >= lines) __builtin_prefetch(p + (inner ? 0 : 64 * tail));
 }
 
 }  // namespace single_detail
