@@ -1,7 +1,8 @@
 // The packet frustum (engine/src/query/packet_frustum.hpp) must be conservative: every child box that some ray's
 // own packet box test accepts is kept. Checked directly on boxes built to touch the rays exactly (degenerate
 // boxes at points on a ray, boxes whose face holds the ray's entry point), far from the origin too, and on random
-// boxes; its per-child entry bound must lie below every hitting ray's entry distance. The end-to-end
+// boxes; its per-child entry bound must lie below every hitting ray's entry distance. The root pre-test
+// (rays_reaching_root) must keep every ray that hits some child box of the node. The end-to-end
 // packet-vs-single comparisons live in test_ray_kernels.cpp.
 #include <doctest/doctest.h>
 
@@ -83,6 +84,8 @@ void check_conservative(double offset, bool jitter, float spread) {
       const WideNode<W> node = make_node<W>(boxes, first);
       simd::vfloat<W> entry;
       const std::uint32_t frustum = frustum_children<W>(node, f, inf, entry);
+      // The root pre-test (rays_reaching_root) keeps every ray that hits some child box of the node.
+      const std::uint32_t reaching = rays_reaching_root<W, P>(node, pk);
       alignas(64) float bound[W];
       simd::store<W>(bound, entry);
       for (int k = 0; k < W; ++k) {
@@ -96,6 +99,7 @@ void check_conservative(double offset, bool jitter, float spread) {
         ++kept_by_rays;
         CAPTURE(offset);
         CAPTURE(first + k);
+        CHECK((hit & ~reaching) == 0u);
         CHECK(((frustum >> k) & 1u) == 1u);
         // The entry bound (the coherent traversal's sort and cull key) is below every hitting ray's entry.
         for (std::uint32_t m = hit; m; m = simd::clear_first(m)) {

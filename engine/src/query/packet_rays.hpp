@@ -82,15 +82,17 @@ void setup(std::span<const Ray> rays, PacketRays<P>& pk, std::uint32_t& valid, s
   }
 }
 
-/// Box test of child `k` of `node` for all rays of the packet; returns the bit set of rays hitting it (before
-/// masking by the active set) and their widened entry distances in `tnear`.
-template <int W, int P>
-inline std::uint32_t intersect_child(const WideNode<W>& node, int k, const PacketRays<P>& pk, float* tnear) {
+/// Box test of the box [lo, hi] for all rays of the packet; returns the bit set of rays hitting it (before masking
+/// by the active set) and their widened entry distances in `tnear`. Monotone in the box: a ray that hits a box also
+/// hits every box containing it (each bound enters one rounded fmsub, then min / max and a positive scaling).
+template <int P>
+inline std::uint32_t intersect_box(const float (&lo_s)[3], const float (&hi_s)[3], const PacketRays<P>& pk,
+                                   float* tnear) {
   using namespace simd;
   constexpr int L = PacketRays<P>::L;
   using vf = vfloat<L>;
-  const vf lo[3] = {vf(node.lo_x[k]), vf(node.lo_y[k]), vf(node.lo_z[k])};
-  const vf hi[3] = {vf(node.hi_x[k]), vf(node.hi_y[k]), vf(node.hi_z[k])};
+  const vf lo[3] = {vf(lo_s[0]), vf(lo_s[1]), vf(lo_s[2])};
+  const vf hi[3] = {vf(hi_s[0]), vf(hi_s[1]), vf(hi_s[2])};
   const vf lo_scale(1.0f - node_widen), hi_scale(1.0f + node_widen);
   std::uint32_t mask = 0;
   for (int c = 0; c < PacketRays<P>::C; ++c) {
@@ -110,6 +112,32 @@ inline std::uint32_t intersect_child(const WideNode<W>& node, int k, const Packe
     mask |= movemask<L>(t0 <= t1) << (c * L);
   }
   return mask;
+}
+
+/// Box test of child `k` of `node` for all rays of the packet (intersect_box).
+template <int W, int P>
+inline std::uint32_t intersect_child(const WideNode<W>& node, int k, const PacketRays<P>& pk, float* tnear) {
+  const float lo[3] = {node.lo_x[k], node.lo_y[k], node.lo_z[k]};
+  const float hi[3] = {node.hi_x[k], node.hi_y[k], node.hi_z[k]};
+  return intersect_box<P>(lo, hi, pk, tnear);
+}
+
+/// The rays of the packet that may hit something in `root`'s subtree: those hitting the union of its child boxes
+/// (empty lanes, lo = +inf and hi = -inf, leave the union unchanged). A ray that misses the union misses every child
+/// box (intersect_box is monotone in the box), so it misses the whole tree. All rays when a bound is NaN (a tree
+/// loaded without validation), where the union could differ from the children's own tests.
+template <int W, int P>
+inline std::uint32_t rays_reaching_root(const WideNode<W>& root, const PacketRays<P>& pk) {
+  using namespace simd;
+  const vfloat<W> b[6] = {load<W>(root.lo_x), load<W>(root.lo_y), load<W>(root.lo_z),
+                          load<W>(root.hi_x), load<W>(root.hi_y), load<W>(root.hi_z)};
+  vmask<W> ordered = b[0] == b[0];
+  for (int k = 1; k < 6; ++k) ordered = ordered & (b[k] == b[k]);
+  if (movemask<W>(ordered) != (1u << W) - 1u) return ~0u;
+  const float lo[3] = {reduce_min<W>(b[0]), reduce_min<W>(b[1]), reduce_min<W>(b[2])};
+  const float hi[3] = {reduce_max<W>(b[3]), reduce_max<W>(b[4]), reduce_max<W>(b[5])};
+  alignas(64) float tnear[P];
+  return intersect_box<P>(lo, hi, pk, tnear);
 }
 
 }  // namespace packet_detail

@@ -115,6 +115,10 @@ bool trace_packet(const BvhArrays<W>& bvh, std::span<const Ray> rays, Hit* hits)
     if (!ok) return false;
   }
   if (packet == 0) return true;
+  // Most packets of a camera miss the mesh (armadillo: 2 of 3 packets of 16 rays, sphere20k: 44%): one test
+  // against the union of the root's child boxes answers them before the frustum is built.
+  packet &= rays_reaching_root<W, P>(bvh.nodes[0], pk);
+  if (packet == 0) return true;
 
   // The packet's frustum (packet_frustum.hpp). One octant: the coherent traversal (packet_coherent.hpp).
   PacketFrustum<W> frustum;
