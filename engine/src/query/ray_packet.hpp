@@ -20,7 +20,8 @@
 // - Leaves reached by many rays sharing an axis permutation are tested triangle by triangle against all of them
 //   at once (packet_leaf.hpp), bitwise like the per-ray block test used for the others.
 // - Rays the fast box form cannot represent (NodeRay::robust) and invalid rays never join a packet.
-// - Setup is SIMD over the rays; a ray's watertight setup is made when it first reaches a leaf.
+// - Setup is SIMD over the rays; a ray's watertight setup is made when it first reaches a leaf. Rays missing the
+//   union of the root's child boxes are answered right after setup (most packets of a camera miss the mesh).
 #include <algorithm>
 #include <cstddef>
 #include <cstdint>
