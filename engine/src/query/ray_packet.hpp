@@ -20,7 +20,8 @@
 // - Leaves reached by many rays sharing an axis permutation are tested triangle by triangle against all of them
 //   at once (packet_leaf.hpp), bitwise like the per-ray block test used for the others.
 // - Rays the fast box form cannot represent (NodeRay::robust) and invalid rays never join a packet.
-// - Setup is SIMD over the rays; a ray's watertight setup is made when it first reaches a leaf.
+// - Setup is SIMD over the rays; a ray's watertight setup is made when it first reaches a leaf. Rays missing the
+//   union of the root's child boxes are answered right after setup (most packets of a camera miss the mesh).
 #include <algorithm>
 #include <cstddef>
 #include <cstdint>
@@ -114,6 +115,10 @@ bool trace_packet(const BvhArrays<W>& bvh, std::span<const Ray> rays, Hit* hits)
                              : trace1<W, AnyHit, false>(bvh, nv, wv, ChildRef::make_inner(0), hits[i]);
     if (!ok) return false;
   }
+  if (packet == 0) return true;
+  // Most packets of a camera miss the mesh (armadillo: 2 of 3 packets of 16 rays, sphere20k: 44%): one test
+  // against the union of the root's child boxes answers them before the frustum is built.
+  packet &= rays_reaching_root<W, P>(bvh.nodes[0], pk);
   if (packet == 0) return true;
 
   // The packet's frustum (packet_frustum.hpp). One octant: the coherent traversal (packet_coherent.hpp).

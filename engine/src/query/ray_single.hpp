@@ -108,6 +108,10 @@ template <int W>
                         : reinterpret_cast<const char*>(blocks + ChildRef::first_block(ref));
   constexpr int lines = static_cast<int>(std::min(sizeof(WideNode<W>), sizeof(TriangleBlock<W>)) / 64);
   for (int b = 0; b < lines; ++b) __builtin_prefetch(p + 64 * b);
+  // A leaf's block also ends with its prim ids, which the block test reads first (its valid-lane mask): that line
+  // too (for a node, the line of its first lane again, which costs nothing).
+  constexpr int tail = static_cast<int>(sizeof(TriangleBlock<W>) / 64) - 1;
+  if constexpr (tail >= lines) __builtin_prefetch(p + (inner ? 0 : 64 * tail));
 }
 
 }  // namespace single_detail
@@ -150,19 +154,45 @@ template <int W, bool AnyHit, bool Robust, bool Careful>
         // Without a branch (which entry is nearer is a coin toss on incoherent rays): masks select the pair.
         const float t_a = tn[first], t_b = tn[second];
         const std::uint32_t c_a = node.child[first], c_b = node.child[second];
+        // Both children start loading now, before the compare picks the one to descend into.
+        single_detail::prefetch_child<W>(nodes, blocks, c_a);
+        single_detail::prefetch_child<W>(nodes, blocks, c_b);
         const bool swap = AnyHit ? t_b > t_a : t_b < t_a;
         const std::uint32_t m = 0u - static_cast<std::uint32_t>(swap);
         const std::uint32_t c_next = c_a ^ ((c_a ^ c_b) & m), c_later = c_next ^ c_a ^ c_b;
         const std::uint32_t ta_bits = std::bit_cast<std::uint32_t>(t_a), tb_bits = std::bit_cast<std::uint32_t>(t_b);
         const float t_later = std::bit_cast<float>(tb_bits ^ ((ta_bits ^ tb_bits) & m));
         stack[sp++] = {c_later, t_later};
-        single_detail::prefetch_child<W>(nodes, blocks, c_later);
         cur = c_next;
         return TracePass::running;
       }
       if constexpr (AnyHit) {
         // Three or more: descend into the farthest, push the others unsorted (sorting them costs more time
-        // than the order saves on random rays; the farthest first is what pays on shadow rays).
+        // than the order saves on random rays; the farthest first is what pays on shadow rays). Three and four:
+        // the farthest by compare-exchanges on packed (t, ref) keys (no reduction on the critical path).
+        const int third = first_bit(mask);
+        const std::uint32_t rest = clear_first(mask);
+        if (rest == 0 || clear_first(rest) == 0) {
+          std::uint64_t s0 = single_detail::entry_key(node.child[first], tn[first]);
+          std::uint64_t s1 = single_detail::entry_key(node.child[second], tn[second]);
+          std::uint64_t s2 = single_detail::entry_key(node.child[third], tn[third]);
+          single_detail::prefetch_child<W>(nodes, blocks, node.child[first]);
+          single_detail::prefetch_child<W>(nodes, blocks, node.child[second]);
+          single_detail::prefetch_child<W>(nodes, blocks, node.child[third]);
+          single_detail::compare_exchange(s0, s1);
+          single_detail::compare_exchange(s0, s2);
+          if (rest != 0) {
+            const int fourth = first_bit(rest);
+            std::uint64_t s3 = single_detail::entry_key(node.child[fourth], tn[fourth]);
+            single_detail::prefetch_child<W>(nodes, blocks, node.child[fourth]);
+            single_detail::compare_exchange(s0, s3);
+            stack[sp++] = single_detail::entry_of(s3);
+          }
+          stack[sp++] = single_detail::entry_of(s1);
+          stack[sp++] = single_detail::entry_of(s2);
+          cur = static_cast<std::uint32_t>(s0);
+          return TracePass::running;
+        }
         const std::uint32_t hit = (1u << first) | (1u << second) | mask;
         const int far = single_detail::farthest_lane<W>(tnear, hit);
         for (std::uint32_t m = hit & ~(1u << far); m; m = clear_first(m)) {
