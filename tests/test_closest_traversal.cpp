@@ -9,6 +9,7 @@
 #include <cstdint>
 #include <limits>
 #include <numeric>
+#include <utility>
 #include <vector>
 
 #include "bvh/triangle_block.hpp"
@@ -85,6 +86,44 @@ TEST_CASE("closest traversal: SlotStack keeps its entries when it moves to the h
     want.pop_back();
   }
   CHECK(stack.empty());
+}
+
+TEST_CASE_TEMPLATE("closest traversal: ScanFrontier pops the nearest entry within the bound, also past its inline room",
+                   T, Width<4>, Width<8>) {
+  constexpr int W = T::value;
+  mq::test::Rng rng(5);
+  ScanFrontier<W, 2 * W> front;  // small inline room: the move to heap memory happens several times
+  std::vector<std::pair<float, std::uint32_t>> want;  // the reference: every entry held
+  std::uint32_t ref = 0;
+  for (int round = 0; round < 3000; ++round) {
+    const int pushes = int(rng.below(4));
+    for (int k = 0; k < pushes; ++k) {
+      const float d2 = float(rng.below(64)) * 0.5f;  // ties are common
+      const std::uint32_t r = std::uint32_t(round * 4 + k);
+      front.push(d2, r);
+      want.emplace_back(d2, r);
+    }
+    const float bound2 = float(rng.below(40));
+    float nearest = mq::inf;
+    for (const auto& e : want) nearest = std::min(nearest, e.first);
+    const bool got = front.pop_within(bound2, ref);
+    CHECK(got == (!want.empty() && nearest <= bound2));
+    if (!got) continue;
+    const auto it = std::find_if(want.begin(), want.end(), [&](const auto& e) { return e.second == ref; });
+    REQUIRE(it != want.end());
+    CHECK(it->first == nearest);
+    want.erase(it);
+  }
+  for (;;) {  // drain: every remaining entry comes out, nearest first
+    float nearest = mq::inf;
+    for (const auto& e : want) nearest = std::min(nearest, e.first);
+    if (!front.pop_within(mq::inf, ref)) break;
+    const auto it = std::find_if(want.begin(), want.end(), [&](const auto& e) { return e.second == ref; });
+    REQUIRE(it != want.end());
+    CHECK(it->first == nearest);
+    want.erase(it);
+  }
+  CHECK(want.empty());
 }
 
 namespace {

@@ -121,6 +121,9 @@ struct Best {
 /// closest_slack). `seed` (optional) is any real lane, decided first: its reference distance bounds the search from
 /// the start. The rule is order-independent and every lane that could beat or tie the seed is still visited, so the
 /// answer is the same with any seed or none. Writes the winning lane to `winner` (block null when nothing was found).
+/// Without a seed the traversal is best-first (traverse_best_first: its first bound is loose, and depth-first order
+/// would visit more), with one depth-first (traverse_nearest: cheaper per node, and the seed's bound is already tight;
+/// best-first there cost the batch 3-4%). Either visits every block that could hold the answer or a tie.
 template <int W>
 ClosestPoint closest_eager(const BvhArrays<W>& a, const ClosestFrames<W>* frames, Vec3 p, float max_dist, float slack,
                            LaneRef<W> seed, LaneRef<W>& winner) {
@@ -134,7 +137,7 @@ ClosestPoint closest_eager(const BvhArrays<W>& a, const ClosestFrames<W>* frames
   };
   if (seed.block != nullptr && best.offer(*seed.block, seed.lane, reference_distance2(*seed.block, seed.lane, pd)))
     tighten();
-  traverse_nearest<W>(a.nodes, a.blocks, frames_data(frames), p, bound2, [&](const TriangleBlock<W>& blk) {
+  auto visit = [&](const TriangleBlock<W>& blk) {
     alignas(64) float d2[W];
     std::uint32_t bits = candidate_lanes(blk, p, bound2, d2);
     if (bits == 0) return;
@@ -146,7 +149,11 @@ ClosestPoint closest_eager(const BvhArrays<W>& a, const ClosestFrames<W>* frames
       improved |= best.offer(blk, i, e2[i]);
     }
     if (improved) tighten();
-  });
+  };
+  if (seed.block == nullptr)
+    traverse_best_first<W>(a.nodes, a.blocks, frames_data(frames), p, bound2, visit);
+  else
+    traverse_nearest<W>(a.nodes, a.blocks, frames_data(frames), p, bound2, visit);
   winner = best.at;
   return best.result(pd, max_dist);
 }

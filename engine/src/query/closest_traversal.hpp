@@ -61,6 +61,50 @@ inline void prefetch_child(std::span<const WideNode<W>> nodes, std::span<const T
 /// `leaf(block)` runs (it is re-read after every call). `frames` (optional: null) are the tree's oriented slot bounds
 /// (query/closest_frames.hpp, frames[n] for nodes[n]): a child is then culled on the larger of its box and frame
 /// distances. Precondition: nodes is not empty, p is finite.
+/// The same visit contract as traverse_nearest below (every leaf block whose box is within sqrt(bound2) of p, bound2
+/// re-read after every leaf call), in best-first order: descend into the nearest hit child at once, the other hit
+/// children join a frontier, and at a leaf (or when nothing is hit) continue from the frontier's nearest entry, until
+/// it is beyond the bound. For queries without a first bound (the single-point API; the batch has its seed): there
+/// the depth-first order spends its loose early bound on subtrees that a nearer leaf elsewhere would have culled
+/// (armadillo, 8192 uniform points, per query: 8.9 blocks against 11.3). The frontier is scanned with SIMD at each
+/// pop (ScanFrontier), since a binary heap's sift branches cost more than the visits they saved (+23% time).
+template <int W, class Leaf>
+void traverse_best_first(std::span<const WideNode<W>> nodes, std::span<const TriangleBlock<W>> blocks,
+                         const ChildFrames<W>* frames, Vec3 p, const float& bound2, Leaf&& leaf) {
+  using V = simd::vfloat<W>;
+  ScanFrontier<W, 16 * W> front;
+  std::uint32_t ref = ChildRef::make_inner(0);
+  for (;;) {
+    if (ChildRef::is_leaf(ref)) {
+      const std::uint32_t first = ChildRef::first_block(ref), count = ChildRef::block_count(ref);
+      for (std::uint32_t k = 0; k < count; ++k) leaf(blocks[first + k]);
+    } else {
+      const WideNode<W>& node = nodes[ChildRef::node_index(ref)];
+      V d2v = point_box_distance2<W>(node, p);
+      if (frames != nullptr) d2v = simd::max<W>(d2v, point_frames_distance2<W>(frames[ChildRef::node_index(ref)], p));
+      const auto hit = simd::as_fmask<W>(simd::load_int<W>(node.child) != simd::vint<W>(-1)) & !(d2v > V(bound2));
+      std::uint32_t bits = simd::movemask<W>(hit);
+      // NaN distances (kept: never cull on doubt) order first, as 0.
+      d2v = simd::select<W>(d2v == d2v, d2v, V(0.0f));
+      if (bits != 0) {
+        // Descend into the nearest child at once (no scan); the others join the frontier.
+        const V masked = simd::select<W>(hit, d2v, V(inf));
+        const int nearest = simd::first_bit(simd::movemask<W>(masked == V(simd::reduce_min<W>(masked))) & bits);
+        alignas(64) float d2[W];
+        simd::store<W>(d2, d2v);
+        ref = node.child[nearest];
+        for (bits &= ~(1u << nearest); bits != 0; bits = simd::clear_first(bits)) {
+          const int i = simd::first_bit(bits);
+          front.push(d2[i], node.child[i]);
+        }
+        continue;
+      }
+    }
+    if (!front.pop_within(bound2, ref)) return;
+    prefetch_child<W>(nodes, blocks, ref);
+  }
+}
+
 template <int W, class Leaf>
 void traverse_nearest(std::span<const WideNode<W>> nodes, std::span<const TriangleBlock<W>> blocks,
                       const ChildFrames<W>* frames, Vec3 p, const float& bound2, Leaf&& leaf) {
