@@ -57,11 +57,7 @@ inline void prefetch_child(std::span<const WideNode<W>> nodes, std::span<const T
   for (std::size_t off = 0; off < bytes; off += 64) __builtin_prefetch(at + off);
 }
 
-/// Visits, nearest first, every leaf block whose box is within sqrt(bound2) of p; `bound2` may shrink while
-/// `leaf(block)` runs (it is re-read after every call). `frames` (optional: null) are the tree's oriented slot bounds
-/// (query/closest_frames.hpp, frames[n] for nodes[n]): a child is then culled on the larger of its box and frame
-/// distances. Precondition: nodes is not empty, p is finite.
-/// The same visit contract as traverse_nearest below (every leaf block whose box is within sqrt(bound2) of p, bound2
+/// The same visit contract as traverse_nearest (below: every leaf block whose box is within sqrt(bound2) of p, bound2
 /// re-read after every leaf call), in best-first order: descend into the nearest hit child at once, the other hit
 /// children join a frontier, and at a leaf (or when nothing is hit) continue from the frontier's nearest entry, until
 /// it is beyond the bound. For queries without a first bound (the single-point API; the batch has its seed): there
@@ -105,6 +101,10 @@ void traverse_best_first(std::span<const WideNode<W>> nodes, std::span<const Tri
   }
 }
 
+/// Visits, nearest first, every leaf block whose box is within sqrt(bound2) of p; `bound2` may shrink while
+/// `leaf(block)` runs (it is re-read after every call). `frames` (optional: null) are the tree's oriented slot bounds
+/// (query/closest_frames.hpp, frames[n] for nodes[n]): a child is then culled on the larger of its box and frame
+/// distances. Precondition: nodes is not empty, p is finite.
 template <int W, class Leaf>
 void traverse_nearest(std::span<const WideNode<W>> nodes, std::span<const TriangleBlock<W>> blocks,
                       const ChildFrames<W>* frames, Vec3 p, const float& bound2, Leaf&& leaf) {
