@@ -218,9 +218,9 @@ inline std::uint32_t morton_code(Vec3 p, const DVec3& lo, const DVec3& inv_exten
 }
 
 /// Indices of the finite points, sorted along a Morton curve over their bounding box (ties by index). Run on the
-/// caller's threads (inside with_threads): it was the serial 2.6% of a 2-thread batch of 8192 points (sphere20k,
-/// callgrind). Every step is exact or per point (box min/max, codes) and the sort is stable (ties by index), so the order
-/// is the same for any thread count or chunking.
+/// caller's threads (inside with_threads): the box and the codes in parallel, the radix sort serial (O(n)). Every
+/// step is exact or per point (box min/max, codes) and the sort is stable (ties by index), so the order is the same
+/// for any thread count or chunking.
 std::vector<std::uint32_t> morton_order(std::span<const Vec3> points) {
   constexpr std::size_t grain = 2048;
   const std::size_t n = points.size();
