@@ -382,6 +382,28 @@ TEST_CASE_TEMPLATE("ray kernels: negative tmin (hits behind the origin), also mi
   CHECK(behind > 0);
 }
 
+TEST_CASE_TEMPLATE("ray kernels: huge direction components (denormal 1/d), also mixed into packets", T, Width<4>,
+                   Width<8>) {
+  // The fast box form folds its widening into rdir * (1 -+ eps), which rounds relatively only for a normal 1/d;
+  // a component beyond 2^126 (1/d denormal) takes the robust form. Scaling a whole direction does not move the hit
+  // point; scaling one component by 2^127 makes the ray nearly axis-parallel.
+  const Mesh mesh = test::sphere(12, 18, 1.0f, {}, 0.05f, 6);
+  const Scene scene = build_bvh<T::W>(mesh);
+  std::vector<Ray> rays = test::camera_rays(test::bounds(mesh), 16, 16);
+  const std::vector<Ray> inner = test::random_rays(22, 200, Aabb{{-0.3f, -0.3f, -0.3f}, {0.3f, 0.3f, 0.3f}});
+  rays.insert(rays.end(), inner.begin(), inner.end());
+  for (std::size_t i = 0; i < rays.size(); ++i) {
+    Vec3& d = rays[i].direction;
+    switch (i % 4) {
+      case 0: d = d * 0x1p100f; break;                // every |1/d| small but mostly normal
+      case 1: d.x = d.x * 0x1p127f; break;            // one component huge: 1/d_x denormal
+      case 2: d = Vec3{0x1.fffffep127f, d.y, d.z}; break;  // FLT_MAX
+      default: break;
+    }
+  }
+  check_all_kernels<T::W>(scene, rays);
+}
+
 TEST_CASE_TEMPLATE("ray kernels: tiny scenes and coincident triangles", T, Width<4>, Width<8>) {
   const Aabb unit{{0, 0, 0}, {1, 1, 1}};
   for (std::size_t n : {0u, 1u, 3u, 7u, 200u}) {

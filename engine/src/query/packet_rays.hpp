@@ -71,7 +71,8 @@ void setup(std::span<const Ray> rays, PacketRays<P>& pk, std::uint32_t& valid, s
       pk.c_hi[k][c] = select<L>(neg, cc + pad, cc - pad);
       const vmask<L> finite_rdir = abs<L>(rdir) < big;
       some_rdir = some_rdir | finite_rdir;
-      fast = fast & finite_rdir & (abs<L>(cc) + (pad + pad) < limit);
+      // A packet ray may finish on the single-ray fast form, which also needs a normal 1/d (NodeRay::robust).
+      fast = fast & finite_rdir & (abs<L>(rdir) >= vf(0x1p-126f)) & (abs<L>(cc) + (pad + pad) < limit);
     }
     const std::uint32_t in_range = c * L >= n ? 0u : (n - c * L >= 32 ? ~0u : (1u << (n - c * L)) - 1u);
     const std::uint32_t v = movemask<L>(ok & nonzero & some_rdir) & in_range;

@@ -11,7 +11,16 @@
 //    with |org| (1e5 offsets); it is covered by subtracting `pad` = |org * rdir| * 2^-20 from the near offset and
 //    adding it to the far one (still one FMA per slab);
 //  - the remaining errors (the rounded 1/d, the FMA's rounding, the triangle test's own t) are relative: tnear
-//    and tfar are widened by |t| * 2^-20 after the reductions (two FMAs per node, not per slab).
+//    and tfar are widened by |t| * 2^-20 after the reductions (robust form: two FMAs per node, not per slab).
+// The fast form (tmin >= 0, finite normal 1/d, no overflow) folds that widening into its per-ray constants: near
+// slabs use rdir * (1 - eps) and c_near * (1 - eps), far slabs rdir * (1 + eps) and c_far * (1 + eps), each
+// rounded once, and tmin / tfar_limit enter unwidened. Why this stays conservative: with a = 1 -+ eps the fmsub
+// computes a * (p * rdir - c) up to its own rounding (relative, u = 2^-24 of |t|) plus the two roundings of the
+// constants, u * |p * rdir| + u * |c| <= u * |t| + 2u * |c| ABSOLUTE (|p * rdir| <= |t| + |c|). The |c| part is
+// well inside the pad (2^-20 |c| = 16u |c|, of which the rounded org * rdir needs 0.5u); the |t| part adds one u
+// to the relative budget, as the dropped widening multiply's own rounding did before. tmin and tfar_limit need
+// no widening: a triangle hit the box test must keep has tmin <= t <= tfar_limit in the triangle test's own t.
+// (1/d must be normal for rdir * a to round relatively: |d| > 2^126 takes the robust form.)
 // Rays the FMA form cannot represent (a zero or denormal direction component: 1/d = inf; org * rdir overflowing)
 // use the robust form t = (plane - org) * rdir with rdir = +-inf, where 0 * inf = NaN (ray in a slab's plane) is
 // dropped by NaN-ignoring min/max (Williams et al. 2005, "An Efficient and Robust Ray-Box Intersection
@@ -31,12 +40,13 @@
 namespace mq::detail {
 
 /// Scalar per-ray constants of the box test. `robust` selects the subtract-then-multiply form: for rays the
-/// fast (FMA) form cannot represent, and for tmin < 0 (the fast form widens tnear / tfar by one multiply, which
-/// relies on tnear >= 0).
+/// fast (FMA) form cannot represent, and for tmin < 0 (the fast form's widening, folded into positive scale
+/// factors of its constants, relies on tnear >= 0).
 struct NodeRay {
   alignas(16) float org[4];
   alignas(16) float rdir[4];
-  alignas(16) float c_near[4], c_far[4];  ///< fast form: org * rdir +- pad
+  alignas(16) float c_near[4], c_far[4];  ///< fast form: (org * rdir +- pad) * (1 -+ node_widen)
+  alignas(16) float rdir_near[4], rdir_far[4];  ///< fast form: rdir * (1 -+ node_widen)
   int near_off[3], far_off[3];  ///< float offsets of the near / far plane arrays inside a WideNode<W>, per axis
   float tmin, tmax;
   bool robust;
@@ -76,9 +86,15 @@ inline NodeRay make_node_ray(const Ray& r) {
   const v4 pad = simd::abs<4>(c) * v4(node_widen);
   simd::store<4>(n.org, o);
   simd::store<4>(n.rdir, rdir);
-  simd::store<4>(n.c_near, c + pad);
-  simd::store<4>(n.c_far, c - pad);
+  const v4 lo_scale(1.0f - node_widen), hi_scale(1.0f + node_widen);
+  simd::store<4>(n.c_near, (c + pad) * lo_scale);
+  simd::store<4>(n.c_far, (c - pad) * hi_scale);
+  simd::store<4>(n.rdir_near, rdir * lo_scale);
+  simd::store<4>(n.rdir_far, rdir * hi_scale);
   const std::uint32_t finite_rdir = simd::movemask<4>(simd::abs<4>(rdir) < v4(inf)) & 7u;
+  // The fast form's folded widening needs a normal 1/d (relative rounding of rdir * (1 -+ eps)); |d| > 2^126
+  // gives a denormal 1/d and the robust form.
+  const std::uint32_t normal_rdir = simd::movemask<4>(simd::abs<4>(rdir) >= v4(0x1p-126f)) & 7u;
   const std::uint32_t c_ok = simd::movemask<4>(simd::abs<4>(c) + (pad + pad) < v4(1e37f)) & 7u;
   const std::uint32_t neg = simd::sign_bits<4>(d) & 7u;  // sign bits, -0 included
   const std::array<int, 6>& off = plane_offsets<W>[neg];
@@ -86,7 +102,7 @@ inline NodeRay make_node_ray(const Ray& r) {
     n.near_off[k] = off[k];
     n.far_off[k] = off[3 + k];
   }
-  n.robust = (finite_rdir & c_ok) != 7u || !(r.tmin >= 0.0f);  // the fast form's widening assumes tmin >= 0
+  n.robust = (finite_rdir & normal_rdir & c_ok) != 7u || !(r.tmin >= 0.0f);  // the fast form's widening assumes tmin >= 0
   // ray_is_valid(r) && finite_rdir != 0, without branches: finite origin and direction (NaN compares false),
   // tmin <= tmax, and some finite 1/d_k. The last one also stands for ray_is_valid's max_k |d_k| * FLT_MAX >= 1:
   // for float d both hold exactly when |d| > 2^-128 (tested on the ulps around 1 / FLT_MAX).
@@ -104,6 +120,7 @@ template <int W>
 struct NodeRayV {
   using vf = simd::vfloat<W>;
   vf org[3], rdir[3], c_near[3], c_far[3];
+  vf rdir_far[3];  ///< fast form only (its rdir is rdir * (1 - eps), this one rdir * (1 + eps))
   vf tmin;
   int near_off[3], far_off[3];
   float tmax;
@@ -115,7 +132,8 @@ struct NodeRayV {
       org[k] = n.robust ? vf(n.org[k]) : vf(0.0f);
       c_near[k] = n.robust ? vf(0.0f) : vf(n.c_near[k]);
       c_far[k] = n.robust ? vf(0.0f) : vf(n.c_far[k]);
-      rdir[k] = vf(n.rdir[k]);
+      rdir[k] = vf(n.robust ? n.rdir[k] : n.rdir_near[k]);
+      rdir_far[k] = vf(n.robust ? 0.0f : n.rdir_far[k]);
       near_off[k] = n.near_off[k];
       far_off[k] = n.far_off[k];
     }
@@ -127,11 +145,13 @@ struct NodeRayV {
     for (int k = 0; k < 3; ++k) {
       if constexpr (Robust) {
         org[k] = vf(n.org[k]);
+        rdir[k] = vf(n.rdir[k]);
       } else {
         c_near[k] = vf(n.c_near[k]);
         c_far[k] = vf(n.c_far[k]);
+        rdir[k] = vf(n.rdir_near[k]);
+        rdir_far[k] = vf(n.rdir_far[k]);
       }
-      rdir[k] = vf(n.rdir[k]);
       near_off[k] = n.near_off[k];
       far_off[k] = n.far_off[k];
     }
@@ -155,17 +175,20 @@ template <int W>
   const v4 ac = simd::abs<4>(c), ar = simd::abs<4>(rdir);
   const v4 pad = ac * v4(node_widen);
   const std::uint32_t ok =
-      simd::movemask<4>((ar < v4(inf)) & (ar > v4(0.0f)) & (ac + (pad + pad) < v4(1e37f))) & 7u;
+      simd::movemask<4>((ar < v4(inf)) & (ar >= v4(0x1p-126f)) & (ac + (pad + pad) < v4(1e37f))) & 7u;
   if (ok != 7u || !(r.tmin >= 0.0f && r.tmin <= r.tmax)) return false;
-  alignas(16) float cn[4], cf[4], rd[4];
-  simd::store<4>(cn, c + pad);
-  simd::store<4>(cf, c - pad);
-  simd::store<4>(rd, rdir);
+  const v4 lo_scale(1.0f - node_widen), hi_scale(1.0f + node_widen);
+  alignas(16) float cn[4], cf[4], rd[4], rf[4];
+  simd::store<4>(cn, (c + pad) * lo_scale);
+  simd::store<4>(cf, (c - pad) * hi_scale);
+  simd::store<4>(rd, rdir * lo_scale);
+  simd::store<4>(rf, rdir * hi_scale);
   const std::array<int, 6>& off = plane_offsets<W>[simd::sign_bits<4>(d) & 7u];
   for (int k = 0; k < 3; ++k) {
     v.c_near[k] = vf(cn[k]);
     v.c_far[k] = vf(cf[k]);
     v.rdir[k] = vf(rd[k]);
+    v.rdir_far[k] = vf(rf[k]);
     v.near_off[k] = off[k];
     v.far_off[k] = off[3 + k];
   }
@@ -190,7 +213,7 @@ inline std::uint32_t intersect_node(const WideNode<W>& node, const NodeRayV<W>& 
       tf[k] = (pf - r.org[k]) * r.rdir[k];
     } else {
       tn[k] = fmsub<W>(pn, r.rdir[k], r.c_near[k]);
-      tf[k] = fmsub<W>(pf, r.rdir[k], r.c_far[k]);
+      tf[k] = fmsub<W>(pf, r.rdir_far[k], r.c_far[k]);
     }
   }
   vf t0, t1;
@@ -205,14 +228,8 @@ inline std::uint32_t intersect_node(const WideNode<W>& node, const NodeRayV<W>& 
     const vf eps(node_widen);
     t0 = fnmadd<W>(abs<W>(t0), eps, t0);
     t1 = fmadd<W>(abs<W>(t1), eps, t1);
-  } else {
-    // The same widening in one multiply each. The fast form has tmin >= 0 (NodeRay::robust) and no NaN (finite
-    // 1/d and org * rdir), so t0 >= tmin >= 0: t0 - |t0| * eps = t0 * (1 - eps), one rounding of the same real,
-    // bitwise. For t1 >= 0 likewise t1 + |t1| * eps = t1 * (1 + eps). A negative t1 stays negative either way
-    // (no underflow to 0: |t1 * (1 + eps)| >= |t1|), below t0 >= 0: the mask is the same.
-    t0 = t0 * vf(1.0f - node_widen);
-    t1 = t1 * vf(1.0f + node_widen);
   }
+  // The fast form's widening is folded into its per-ray constants (no multiply here): see the file comment.
   tnear = t0;
   return movemask<W>(t0 <= t1);
 }
