@@ -155,7 +155,8 @@ bool trace_coherent(const BvhArrays<W>& bvh, std::span<const Ray> rays, PacketRa
       // Leaf: all its rays against each triangle at once when enough of them reach it, else ray by ray.
       const std::uint32_t first = ChildRef::first_block(cur), count = ChildRef::block_count(cur);
       hit_changed(
-          intersect_leaf_rays<W, P, AnyHit>(blocks, first, count, pk, packet, tr, tr_ready, tri_of, active, hits));
+          intersect_leaf_rays<W, P, AnyHit>(blocks, first, count, pk, packet, tr, tr_ready, tri_of, active, hits,
+                                            &frustum, tfar_max));
       if (AnyHit && done == packet) return true;
     }
     // Pop the next entry that some ray may still need.

@@ -84,10 +84,15 @@ void make_packet_frustum(const Packet& pk, std::uint32_t rays, PacketFrustum<W>&
 /// traversal orders and culls children by it. It may be NaN (then the child is kept and ordered arbitrarily).
 template <int W>
 inline std::uint32_t frustum_children(const WideNode<W>& node, const PacketFrustum<W>& f, float tfar_max,
-                                      simd::vfloat<W>& entry) {
+                                      simd::vfloat<W>& entry);
+
+/// frustum_children for W boxes laid out as a WideNode's bounds: W floats each of lo x, y, z, then hi x, y, z,
+/// from `base` (32-byte aligned).
+template <int W>
+inline std::uint32_t frustum_boxes(const float* base, const PacketFrustum<W>& f, float tfar_max,
+                                   simd::vfloat<W>& entry) {
   using namespace simd;
   using vf = vfloat<W>;
-  const float* base = node.lo_x;
   const vf slack(1.0f / (1 << 20)), widen(1.0f / (1 << 19));
   vf lo = f.tmin, hi(tfar_max);
   for (int a = 0; a < 3; ++a) {
@@ -105,6 +110,12 @@ inline std::uint32_t frustum_children(const WideNode<W>& node, const PacketFrust
   hi = fmadd<W>(abs<W>(hi), widen, hi);
   entry = lo;
   return ~movemask<W>(lo > hi) & ((1u << W) - 1u);  // NaN compares false: kept
+}
+
+template <int W>
+inline std::uint32_t frustum_children(const WideNode<W>& node, const PacketFrustum<W>& f, float tfar_max,
+                                      simd::vfloat<W>& entry) {
+  return frustum_boxes<W>(node.lo_x, f, tfar_max, entry);
 }
 
 /// frustum_children without the entry bounds.

@@ -14,6 +14,7 @@
 
 #include "bvh/triangle_block.hpp"
 #include "math/watertight.hpp"
+#include "query/packet_frustum.hpp"
 #include "query/ray_single.hpp"
 #include "query/watertight_simd.hpp"
 #include "simd/vfloat.hpp"
@@ -80,20 +81,39 @@ void make_packet_triangle_rays(const Packet& pk, std::uint32_t candidates, Packe
 /// uncertain lanes); `tfar[i]` is ray i's current upper t bound (its tmax, or its closest hit
 /// so far) and shrinks with new closest hits. AnyHit: a ray stops at its first hit (hits[i].prim set). Returns the
 /// rays whose hit changed.
+///
+/// `frustum` (optional: made for a superset of `rays` and usable) with `tfar_max` (>= every tfar[i]) first culls
+/// the triangles whose bounding box no ray can enter, W at a time: a ray whose watertight test hits a triangle
+/// enters its box (the BVH's own invariant, a leaf box being the same min / max of the vertices), and the frustum
+/// keeps every box some ray of it enters (packet_frustum.hpp).
 template <int W, int P, bool AnyHit, class TriOf>
 std::uint32_t intersect_leaf_packet(const TriangleBlock<W>* blocks, std::uint32_t first, std::uint32_t count,
                                     const PacketTriangleRays<P>& tr, TriOf&& tri_of, std::uint32_t rays,
-                                    float* tfar, Hit* hits) {
+                                    float* tfar, Hit* hits, const PacketFrustum<W>* frustum = nullptr,
+                                    float tfar_max = inf) {
   using namespace simd;
   constexpr int L = PacketTriangleRays<P>::L;
   constexpr int C = PacketTriangleRays<P>::C;
   using vf = vfloat<L>;
+  using vw = vfloat<W>;
   const vf zero(0.0f);
   std::uint32_t changed = 0;
   for (std::uint32_t b = first; b < first + count && rays; ++b) {
     const TriangleBlock<W>& block = blocks[b];
     const float* v0 = block.v0_x;  // v1 = v0 + 3W, v2 = v0 + 6W; axis a of vertex k at v0 + (3k + a) * W
-    for (int j = 0; j < W && rays; ++j) {
+    std::uint32_t keep = (1u << W) - 1u;
+    if (frustum != nullptr) {
+      alignas(64) float box[6 * W];  // lo x, y, z, hi x, y, z
+      for (int a = 0; a < 3; ++a) {
+        const vw p0 = load<W>(v0 + a * W), p1 = load<W>(v0 + (3 + a) * W), p2 = load<W>(v0 + (6 + a) * W);
+        store<W>(box + a * W, min<W>(min<W>(p0, p1), p2));
+        store<W>(box + (3 + a) * W, max<W>(max<W>(p0, p1), p2));
+      }
+      vw entry;
+      keep = frustum_boxes<W>(box, *frustum, tfar_max, entry);
+    }
+    for (std::uint32_t jm = keep; jm && rays; jm = clear_first(jm)) {
+      const int j = first_bit(jm);
       const std::uint32_t prim = block.prim[j];
       if (prim == invalid_prim) continue;
       auto coord = [&](int vertex, int axis) { return vf(v0[(3 * vertex + axis) * W + j]); };
@@ -198,7 +218,8 @@ std::uint32_t intersect_leaf_per_ray(const TriangleBlock<W>* blocks, std::uint32
 template <int W, int P, bool AnyHit, class Packet, class TriOf>
 std::uint32_t intersect_leaf_rays(const TriangleBlock<W>* blocks, std::uint32_t first, std::uint32_t count,
                                   const Packet& pk, std::uint32_t packet, PacketTriangleRays<P>& tr, bool& tr_ready,
-                                  TriOf&& tri_of, std::uint32_t active, Hit* hits) {
+                                  TriOf&& tri_of, std::uint32_t active, Hit* hits,
+                                  const PacketFrustum<W>* frustum = nullptr, float tfar_max = inf) {
   constexpr int L = Packet::L;
   std::uint32_t changed = 0, per_ray = active;
   if (simd::popcount(active) >= packet_leaf_min_rays<P>) {
@@ -210,7 +231,8 @@ std::uint32_t intersect_leaf_rays(const TriangleBlock<W>* blocks, std::uint32_t 
     if (simd::popcount(together) >= packet_leaf_min_rays<P>) {
       alignas(64) float tf[P];
       for (int c = 0; c < Packet::C; ++c) simd::store<L>(tf + c * L, pk.tfar[c]);
-      changed = intersect_leaf_packet<W, P, AnyHit>(blocks, first, count, tr, tri_of, together, tf, hits);
+      changed = intersect_leaf_packet<W, P, AnyHit>(blocks, first, count, tr, tri_of, together, tf, hits, frustum,
+                                                    tfar_max);
       per_ray = active & ~together;
     }
   }
