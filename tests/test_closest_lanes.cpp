@@ -37,10 +37,13 @@ float max_abs(mq::Vec3 a) { return std::fmax(std::fabs(a.x), std::fmax(std::fabs
 template <int W>
 double check_block(const TriangleBlock<W>& blk, const mq::Triangle (&tri)[W], mq::Vec3 p) {
   alignas(64) float d2[W];
-  simd::store<W>(d2, closest_lane_distance2<W>(blk, p));
+  std::uint32_t thin = 0;
+  simd::store<W>(d2, closest_lane_distance2<W>(blk, p, thin));
+  const bool fallback = thin == (1u << W) - 1u;  // the edge-and-plane kernel (or every lane thin)
   double worst = -1e300;
   for (int i = 0; i < W; ++i) {
     CAPTURE(i);
+    if (!fallback && (thin >> i & 1u) != 0) CHECK(d2[i] == 0.0f);  // the lanes reported thin are the ones given 0
     const TrianglePointD r = closest_point_on_triangle_d(DVec3(p), DVec3(tri[i].v0), DVec3(tri[i].v1), DVec3(tri[i].v2));
     const float m = std::fmax(max_abs(p), std::fmax(max_abs(tri[i].v0), std::fmax(max_abs(tri[i].v1), max_abs(tri[i].v2))));
     const double slack = 1024.0 * FLT_EPSILON * m + 0x1p-60;  // closest_slack

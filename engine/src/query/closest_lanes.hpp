@@ -23,9 +23,11 @@
 namespace mq::detail {
 
 /// Lane i: a lower bound (up to the slack, see above) of the squared distance from p to triangle i of the block;
-/// 0 for thin or degenerate lanes. Never NaN for finite input.
+/// 0 for thin or degenerate lanes. Never NaN for finite input. `thin` gets the bit set of the lanes given 0 (every
+/// lane when the block took the edge-and-plane kernel, whose lanes are all bounds: callers may treat them alike).
 template <int W>
-[[gnu::always_inline]] inline simd::vfloat<W> closest_lane_distance2(const TriangleBlock<W>& b, Vec3 p) {
+[[gnu::always_inline]] inline simd::vfloat<W> closest_lane_distance2(const TriangleBlock<W>& b, Vec3 p,
+                                                                     std::uint32_t& thin) {
   using V = simd::vfloat<W>;
   using simd::load;
   using simd::select;
@@ -41,11 +43,15 @@ template <int W>
   const V app = apx * apx + apy * apy + apz * apz;
   const V big = simd::max<W>(simd::max<W>(e11, e22), app);
   const V small = simd::max<W>(e11, e22);
-  if (simd::movemask<W>((big > V(0x1p32f)) | (small < V(0x1p-32f))) != 0) return point_triangle_distance2<W>(b, p);
+  if (simd::movemask<W>((big > V(0x1p32f)) | (small < V(0x1p-32f))) != 0) {
+    thin = (1u << W) - 1u;
+    return point_triangle_distance2<W>(b, p);
+  }
   const V e33 = e11 + e22 - (e12 + e12);  // |bc|^2
   const V nn = e11 * e22 - e12 * e12;     // |ab x ac|^2
   const V emax = simd::max<W>(small, e33);
   const auto fine = nn * V(64.0f) >= emax * emax;
+  thin = ~simd::movemask<W>(fine) & ((1u << W) - 1u);
   // Ericson's d1..d6: ab.ap, ac.ap, ab.bp, ac.bp, ab.cp, ac.cp (bp = ap - ab, cp = ap - ac).
   const V d1 = abx * apx + aby * apy + abz * apz;
   const V d2 = acx * apx + acy * apy + acz * apz;
@@ -72,6 +78,12 @@ template <int W>
   const V v = nv * inv, w = nw * inv;
   const V rx = apx - v * abx - w * acx, ry = apy - v * aby - w * acy, rz = apz - v * abz - w * acz;
   return select<W>(fine, rx * rx + ry * ry + rz * rz, zero);
+}
+
+template <int W>
+[[gnu::always_inline]] inline simd::vfloat<W> closest_lane_distance2(const TriangleBlock<W>& b, Vec3 p) {
+  std::uint32_t thin;
+  return closest_lane_distance2<W>(b, p, thin);
 }
 
 }  // namespace mq::detail

@@ -33,8 +33,13 @@ namespace mq::detail {
 namespace {
 
 /// Lower bounds (up to the slack) of the squared distances of a block's lanes, and the bit set of its real
-/// (non-padding) lanes whose bound is not above bound2 (NaN lanes included: the reference decides them). Two
-/// filters: the triangles' bounding boxes, and when some lane passes, the SIMD triangle distance (d2 = the larger).
+/// (non-padding) lanes whose bound is not above bound2 (NaN lanes included: the reference decides them). The bound
+/// is the SIMD triangle distance, raised to the triangles' box distance only in blocks with a thin lane (the lanes
+/// the fast kernel gives 0; its fine lanes are already at least their box distance, up to rounding). The box test
+/// used to come first, as an early-out for blocks it rejected whole: it rejected 1.1 of the 8.7 blocks per query
+/// (armadillo batch), and 4.2 more passed it with no candidate, so its branch was poorly predicted; without it the
+/// bvh8 batch got 4-13% faster and single-point queries 1-16% (wall time, min of 6 interleaved runs, twice, on a
+/// loaded host) for about the same instructions (callgrind, AVX2 build, batch: armadillo +0.7%, sphere20k -1.3%).
 /// Always inlined: out of line, each of a query's ~19 calls paid a call and spilled the point (armadillo, callgrind:
 /// -2% instructions per query inlined).
 template <int W>
@@ -42,9 +47,9 @@ template <int W>
   using V = simd::vfloat<W>;
   const simd::vint<W> prims = simd::load_int<W>(blk.prim);
   const std::uint32_t real = ~simd::movemask<W>(simd::as_fmask<W>(prims == simd::vint<W>(-1))) & ((1u << W) - 1u);
-  const V box = point_triangle_box_distance2<W>(blk, p);
-  if ((~simd::movemask<W>(box > V(bound2)) & real) == 0) return 0;
-  const V d = simd::max<W>(closest_lane_distance2<W>(blk, p), box);
+  std::uint32_t thin;
+  V d = closest_lane_distance2<W>(blk, p, thin);
+  if ((thin & real) != 0) d = simd::max<W>(d, point_triangle_box_distance2<W>(blk, p));
   simd::store<W>(d2, d);
   return ~simd::movemask<W>(d > V(bound2)) & real;
 }
