@@ -12,24 +12,18 @@
 #include "math/closest_triangle.hpp"
 #include "meshquery/meshquery.hpp"
 #include "simd/point_triangle_exact.hpp"
+#include "support/hard_triangles.hpp"
 #include "support/scenes.hpp"
 
 namespace {
 
 using namespace mq::detail;
+using mq::test::set_lane;
 
 template <int N>
 struct Width {
   static constexpr int value = N;
 };
-
-template <int W>
-void put_lane(TriangleBlock<W>& b, int i, const mq::Triangle& t) {
-  b.v0_x[i] = t.v0.x, b.v0_y[i] = t.v0.y, b.v0_z[i] = t.v0.z;
-  b.v1_x[i] = t.v1.x, b.v1_y[i] = t.v1.y, b.v1_z[i] = t.v1.z;
-  b.v2_x[i] = t.v2.x, b.v2_y[i] = t.v2.y, b.v2_z[i] = t.v2.z;
-  b.prim[i] = std::uint32_t(i);
-}
 
 bool same_bits(double a, double b) { return std::memcmp(&a, &b, sizeof a) == 0; }
 
@@ -66,17 +60,9 @@ TEST_CASE_TEMPLATE("closest exact: the block's double-SIMD distance is the scala
         mq::Triangle tri[W];
         const mq::Vec3 o{offset * scale, -0.5f * offset * scale, 0.25f * offset * scale};
         for (int i = 0; i < W; ++i) {
-          auto corner = [&] { return o + mq::Vec3{rng.uniform(-1, 1), rng.uniform(-1, 1), rng.uniform(-1, 1)} * scale; };
-          mq::Triangle t{corner(), corner(), corner()};
-          const int kind = int(rng.below(7));
-          if (kind == 1) t.v2 = t.v0 + (t.v1 - t.v0) * rng.uniform(0, 1) + mq::Vec3{0, 1e-6f * scale, 0};  // sliver
-          if (kind == 2) t.v1 = t.v0;                                                                         // a = b
-          if (kind == 3) t.v2 = t.v0 + (t.v1 - t.v0) * 2.0f;                                                  // collinear
-          if (kind == 4) t.v2 = t.v1;                                                                         // b = c
-          if (kind == 5) t = {t.v0, t.v0, t.v0};                                                              // a point
-          if (kind == 6) t.v2 = t.v0 + (t.v1 - t.v0) * 0.5f + rng.direction() * (1e-7f * scale);              // thin
+          const mq::Triangle t = mq::test::hard_triangle(rng, o, scale, 7);
           tri[i] = t;
-          put_lane(blk, i, t);
+          set_lane(blk, i, t, std::uint32_t(i));
         }
         const mq::Triangle& t0 = tri[rng.below(W)];
         const float s = rng.uniform(0, 1), u = rng.uniform(0, 1 - s);
@@ -116,7 +102,7 @@ TEST_CASE_TEMPLATE("closest exact: on a real mesh, every lane of every block at 
     const std::size_t first = rng.below(std::uint32_t(n));
     for (int i = 0; i < W; ++i) {
       tri[i] = mesh.triangle(std::uint32_t((first + std::size_t(i)) % n));
-      put_lane(blk, i, tri[i]);
+      set_lane(blk, i, tri[i], std::uint32_t(i));
     }
     const mq::Vec3 p = rng.direction() * rng.uniform(0.0f, 2.5f);
     checked += check_exact<W>(blk, tri, p);

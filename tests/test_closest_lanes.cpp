@@ -12,26 +12,19 @@
 #include "math/closest_triangle.hpp"
 #include "meshquery/meshquery.hpp"
 #include "query/closest_lanes.hpp"
+#include "support/hard_triangles.hpp"
 #include "support/scenes.hpp"
 
 namespace {
 
 using namespace mq::detail;
+using mq::test::max_abs;
+using mq::test::set_lane;
 
 template <int N>
 struct Width {
   static constexpr int value = N;
 };
-
-template <int W>
-void set_lane(TriangleBlock<W>& b, int i, const mq::Triangle& t, std::uint32_t prim) {
-  b.v0_x[i] = t.v0.x, b.v0_y[i] = t.v0.y, b.v0_z[i] = t.v0.z;
-  b.v1_x[i] = t.v1.x, b.v1_y[i] = t.v1.y, b.v1_z[i] = t.v1.z;
-  b.v2_x[i] = t.v2.x, b.v2_y[i] = t.v2.y, b.v2_z[i] = t.v2.z;
-  b.prim[i] = prim;
-}
-
-float max_abs(mq::Vec3 a) { return std::fmax(std::fabs(a.x), std::fmax(std::fabs(a.y), std::fabs(a.z))); }
 
 /// Checks every lane of blk against the reference at p; returns the largest overestimate as a fraction of the slack.
 template <int W>
@@ -75,14 +68,7 @@ TEST_CASE_TEMPLATE("closest lanes: the leaf filter stays within the slack at eve
         mq::Triangle tri[W];
         const mq::Vec3 o{offset * scale, -0.5f * offset * scale, 0.25f * offset * scale};
         for (int i = 0; i < W; ++i) {
-          auto corner = [&] { return o + mq::Vec3{rng.uniform(-1, 1), rng.uniform(-1, 1), rng.uniform(-1, 1)} * scale; };
-          mq::Triangle t{corner(), corner(), corner()};
-          const int kind = int(rng.below(6));
-          if (kind == 1) t.v2 = t.v0 + (t.v1 - t.v0) * rng.uniform(0, 1) + mq::Vec3{0, 1e-6f * scale, 0};  // sliver
-          if (kind == 2) t.v1 = t.v0;                                                                         // a = b
-          if (kind == 3) t.v2 = t.v0 + (t.v1 - t.v0) * 2.0f;                                                  // collinear
-          if (kind == 4) t.v2 = t.v1;                                                                         // b = c
-          if (kind == 5) t = {t.v0, t.v0, t.v0};                                                              // a point
+          const mq::Triangle t = mq::test::hard_triangle(rng, o, scale, 6);
           tri[i] = t;
           set_lane(blk, i, t, std::uint32_t(i));
         }

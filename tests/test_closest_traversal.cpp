@@ -17,11 +17,14 @@
 #include "query/closest_stack.hpp"
 #include "simd/point_box_order.hpp"
 #include "simd/point_triangle_distance.hpp"
+#include "support/hard_triangles.hpp"
 #include "support/scenes.hpp"
 
 namespace {
 
 using namespace mq::detail;
+using mq::test::max_abs;
+using mq::test::set_lane;
 
 template <int N>
 struct Width {
@@ -128,17 +131,6 @@ TEST_CASE_TEMPLATE("closest traversal: ScanFrontier pops the nearest entry withi
 
 namespace {
 
-/// Fills lane i of a block with triangle t.
-template <int W>
-void set_lane(TriangleBlock<W>& b, int i, const mq::Triangle& t, std::uint32_t prim) {
-  b.v0_x[i] = t.v0.x, b.v0_y[i] = t.v0.y, b.v0_z[i] = t.v0.z;
-  b.v1_x[i] = t.v1.x, b.v1_y[i] = t.v1.y, b.v1_z[i] = t.v1.z;
-  b.v2_x[i] = t.v2.x, b.v2_y[i] = t.v2.y, b.v2_z[i] = t.v2.z;
-  b.prim[i] = prim;
-}
-
-float max_abs(mq::Vec3 a) { return std::fmax(std::fabs(a.x), std::fmax(std::fabs(a.y), std::fabs(a.z))); }
-
 }  // namespace
 
 TEST_CASE_TEMPLATE("closest traversal: the SIMD triangle distance stays within the slack at every scale", T, Width<4>,
@@ -159,12 +151,7 @@ TEST_CASE_TEMPLATE("closest traversal: the SIMD triangle distance stays within t
         mq::Triangle tri[W];
         const mq::Vec3 o{offset * scale, -0.5f * offset * scale, 0.25f * offset * scale};
         for (int i = 0; i < W; ++i) {
-          auto corner = [&] { return o + mq::Vec3{rng.uniform(-1, 1), rng.uniform(-1, 1), rng.uniform(-1, 1)} * scale; };
-          mq::Triangle t{corner(), corner(), corner()};
-          const int kind = int(rng.below(4));
-          if (kind == 1) t.v2 = t.v0 + (t.v1 - t.v0) * rng.uniform(0, 1) + mq::Vec3{0, 1e-6f * scale, 0};  // sliver
-          if (kind == 2) t.v1 = t.v0;                                                                         // a = b
-          if (kind == 3) t.v2 = t.v0 + (t.v1 - t.v0) * 2.0f;                                                  // collinear
+          const mq::Triangle t = mq::test::hard_triangle(rng, o, scale, 4);
           tri[i] = t;
           set_lane(blk, i, t, std::uint32_t(i));
         }
