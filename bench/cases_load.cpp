@@ -3,7 +3,12 @@
 // Validation::integrity (checksums and structure); the full semantic proof (Validation::full) is reported without a
 // target. Needs mq::save_scene / mq::load_scene from io.hpp (MQB_HAVE_IO, detected at configure time).
 #include <fcntl.h>
+#include <sys/mman.h>
 #include <unistd.h>
+
+#include <algorithm>
+#include <cstdint>
+#include <cstdlib>
 
 #include <filesystem>
 #include <set>
@@ -11,6 +16,7 @@
 #include "bench_cases.hpp"
 #include "bench_compare.hpp"
 #include "bench_context.hpp"
+#include "bench_parallel.hpp"
 #include "bench_queries.hpp"
 #include "bench_registry.hpp"
 
@@ -103,6 +109,51 @@ std::string add_load_case(const std::string& scene, mq::LoadMode mode, mq::Valid
   return name;
 }
 
+// The floor under a memory-mode load: only reading the file into fresh memory, as the loader's buffer gets it
+// (malloc, whole 2 MiB pages asking for transparent huge pages: engine/src/io/file_bytes.cpp), with pread in
+// 256 KiB pieces over the same number of threads, nothing hashed or checked. The fresh pages' faults and zeroing
+// plus the copy out of the page cache are what the kernel charges any program that reads the file into memory of
+// its own; the ratio rows show how close the load is to that floor and the largest load/build ratio it allows.
+std::string add_read_floor_case(const std::string& scene, int threads) {
+  const std::string name = case_name("load", scene, "read.fresh_memory", threads);
+  add_case(name, [=](benchmark::State& st) {
+    std::string error;
+    std::string path;
+    if (!try_mq(st, [&] { path = tree_file(scene, error); })) return;
+    if (path.empty()) return st.SkipWithError(("meshquery: " + error).c_str());
+    const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+    if (fd < 0) return st.SkipWithError(("cannot open " + path).c_str());
+    const std::size_t size = std::filesystem::file_size(path);
+    constexpr std::size_t huge = std::size_t{2} << 20, piece = std::size_t{256} << 10;
+    const std::size_t used = (size + huge - 1) & ~(huge - 1), pieces = (size + piece - 1) / piece;
+    bool failed = false;
+    auto read_once = [&] {
+      void* region = std::malloc(used + huge);
+      if (region == nullptr) return failed = true, void();
+      auto* data = reinterpret_cast<char*>((reinterpret_cast<std::uintptr_t>(region) + huge - 1) & ~(huge - 1));
+#ifdef MADV_HUGEPAGE
+      ::madvise(data, used, MADV_HUGEPAGE);
+#endif
+      run_chunks(pieces, threads, 1, [&](std::size_t b, std::size_t e) {
+        for (std::size_t from = b * piece, to = std::min(size, e * piece); from < to;) {
+          const ssize_t n = ::pread(fd, data + from, to - from, static_cast<off_t>(from));
+          if (n <= 0) return failed = true, void();
+          from += static_cast<std::size_t>(n);
+        }
+      });
+      benchmark::DoNotOptimize(data);
+      std::free(region);
+    };
+    drop_from_page_cache(path);
+    read_once();  // reads the file in from storage, as the load cases' untimed first load does
+    for (auto _ : st) read_once();
+    ::close(fd);
+    if (failed) return st.SkipWithError(("reading " + path + " failed").c_str());
+    st.counters["MiB"] = static_cast<double>(size) / (1024.0 * 1024.0);
+  }, load_repetitions);
+  return name;
+}
+
 }  // namespace
 
 void register_load_cases(const SceneCases& s) {
@@ -118,6 +169,14 @@ void register_load_cases(const SceneCases& s) {
                   case_name("build", s.scene, "mq.bvh8", t), v == mq::Validation::integrity ? 20 : 0);
       }
     }
+  // The floor (no target): reading the file into fresh memory, against the memory-mode load and against the build.
+  for (int t : ts) {
+    const std::string floor = add_read_floor_case(s.scene, t), tag = ", " + s.scene + " t" + std::to_string(t);
+    add_ratio("load (memory, integrity) vs only reading the file into fresh memory" + tag,
+              case_name("load", s.scene, load_impl(mq::LoadMode::memory, mq::Validation::integrity), t), floor, 0);
+    add_ratio("only reading the file into fresh memory vs build bvh8" + tag, floor,
+              case_name("build", s.scene, "mq.bvh8", t), 0);
+  }
 }
 
 #else
