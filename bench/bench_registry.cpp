@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <cstdio>
+#include <cstring>
+#include <iostream>
 #include <ostream>
 
 namespace mqb {
@@ -60,8 +62,56 @@ double worst_mismatch_fraction() {
   return worst;
 }
 
+bool RatioReporter::ReportContext(const Context& context) {
+  if (context_shown_) return true;
+  context_shown_ = true;
+  if (json_) json_->ReportContext(context);
+  return ConsoleReporter::ReportContext(context);
+}
+
+void RatioReporter::tee_json(std::ostream& out) {
+  json_ = std::make_unique<benchmark::JSONReporter>();
+  json_->SetOutputStream(&out);
+  json_->SetErrorStream(&std::cerr);
+}
+
+void RatioReporter::finish_json() {
+  if (json_) json_->Finalize();
+}
+
+std::vector<std::string> RatioReporter::target_cases(double max_seconds) const {
+  std::vector<std::string> names;
+  for (const Ratio& q : ratios()) {
+    if (q.target <= 0) continue;
+    for (const std::string* n : {&q.mq, &q.ref}) {
+      const Result* r = find(*n);
+      if (r && r->ok && r->seconds <= max_seconds && std::find(names.begin(), names.end(), *n) == names.end())
+        names.push_back(*n);
+    }
+  }
+  return names;
+}
+
+void run_rounds(RatioReporter& reporter, const std::vector<std::string>& names, int rounds) {
+  // A filter that matches exactly this case: its name, then the "/" of the framework's suffix (min_time, ...).
+  auto exact = [](const std::string& name) {
+    std::string re = "^";
+    for (char c : name) {
+      if (std::strchr(".[]{}()\\*+?^$|", c)) re += '\\';
+      re += c;
+    }
+    return re + "/";
+  };
+  for (int round = 0; round < rounds; ++round) {
+    std::fprintf(stderr, "round %d of %d: %zu cases again\n", round + 1, rounds, names.size());
+    for (std::size_t k = 0; k < names.size(); ++k)
+      benchmark::RunSpecifiedBenchmarks(&reporter, exact(names[round % 2 == 0 ? k : names.size() - 1 - k]));
+  }
+}
+
 void RatioReporter::ReportRuns(const std::vector<Run>& reports) {
   ConsoleReporter::ReportRuns(reports);
+  if (json_) json_->ReportRuns(reports);
   for (const Run& r : reports) {
     if (r.run_type != Run::RT_Iteration) continue;
     Result res;

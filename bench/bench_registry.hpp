@@ -4,6 +4,7 @@
 #include <cstddef>
 #include <functional>
 #include <iosfwd>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -37,10 +38,22 @@ void record_check(const std::string& what, std::size_t checked, std::size_t mism
 double worst_mismatch_fraction();
 
 /// Console output as usual, plus the per-case times the summary needs.
+/// Several calls of benchmark::RunSpecifiedBenchmarks may report to one RatioReporter (the main pass, then the
+/// rounds of run_rounds): every run of a case counts, and the fastest is the case's time. The console shows the
+/// context once; with tee_json, every run also goes to one JSON document (Google Benchmark's own --benchmark_out
+/// would be rewritten by each call).
 class RatioReporter : public benchmark::ConsoleReporter {
  public:
   using ConsoleReporter::ConsoleReporter;
+  bool ReportContext(const Context& context) override;
   void ReportRuns(const std::vector<Run>& reports) override;
+  /// Also writes every run to `out` as Google Benchmark's JSON (call before the first pass; finish_json after the
+  /// last).
+  void tee_json(std::ostream& out);
+  void finish_json();
+  /// The cases of the ratio rows with a target that ran without error and take at most `max_seconds` per
+  /// iteration, each once, in the order of the rows.
+  std::vector<std::string> target_cases(double max_seconds) const;
   /// The ratio table, the validation table, every case's time and counters, and the skipped cases, as Markdown.
   void write_summary(std::ostream& out) const;
   /// Tab-separated label, speedup, target, met (1/0) rows for the plot.
@@ -57,6 +70,14 @@ class RatioReporter : public benchmark::ConsoleReporter {
   };
   const Result* find(const std::string& name) const;
   std::vector<Result> results_;
+  bool context_shown_ = false;
+  std::unique_ptr<benchmark::JSONReporter> json_;
 };
+
+/// The bench's answer to a noisy host: after the main pass, `rounds` more runs of every case in `names` (one
+/// RunSpecifiedBenchmarks call per case, forward on even rounds and backward on odd ones, so both sides of a
+/// ratio are run again minutes apart and in both orders). Each case's time is then its fastest run over all
+/// passes, for meshquery and the references alike.
+void run_rounds(RatioReporter& reporter, const std::vector<std::string>& names, int rounds);
 
 }  // namespace mqb

@@ -3,11 +3,15 @@
 // validations that ran before timing.
 //
 //   meshquery_bench [--quick] [--mq_scenes=A,B,...] [--mq_min_time=S] [--mq_summary=FILE.md] [--mq_tsv=FILE.tsv]
-//                   [--mq_max_mismatch=F] [benchmark flags, e.g. --benchmark_filter=REGEX]
+//                   [--mq_max_mismatch=F] [--mq_rounds=N] [benchmark flags, e.g. --benchmark_filter=REGEX]
 //
 // Scenes: sphere20k, armadillo, overlap, armadillo_s2 (832K), armadillo_s4 (13.3M), or any CGAL sample mesh
 // name with an optional _s<k> subdivision suffix; collide cases run on armadillo (and armadillo_s1 in full mode).
 // --quick (or MQ_BENCH_QUICK=1): small scenes, 2 iterations per case: the CI smoke test, well under a minute.
+// --mq_rounds=N (full mode): after the main pass, N more runs of every case that a ratio row with a target
+// compares (cases under 2 s per iteration), alternating in order; each case's time is its fastest run (run_rounds).
+// --benchmark_out=FILE is written by the bench itself (JSON only: --benchmark_out_format=json or none), so that it
+// holds the runs of every pass.
 // Exits 1 when a validation found more than F (default 0.01) of its sample disagreeing.
 #include <chrono>
 #include <cstdio>
@@ -118,8 +122,9 @@ void reference_notices() {
 
 int main(int argc, char** argv) {
   using namespace mqb;
-  std::string summary_path, tsv_path, scene_list;
+  std::string summary_path, tsv_path, scene_list, json_path;
   double max_mismatch = 0.01;
+  int rounds = 0;
   if (const char* q = std::getenv("MQ_BENCH_QUICK"); q && std::strcmp(q, "0") != 0 && *q) config().quick = true;
   // Our flags first; the rest goes to Google Benchmark.
   int kept = 1;
@@ -139,7 +144,16 @@ int main(int argc, char** argv) {
       tsv_path = a.substr(9);
     else if (a.rfind("--mq_max_mismatch=", 0) == 0)
       max_mismatch = std::stod(a.substr(18));
-    else
+    else if (a.rfind("--mq_rounds=", 0) == 0)
+      rounds = std::stoi(a.substr(12));
+    else if (a.rfind("--benchmark_out=", 0) == 0)
+      json_path = a.substr(16);
+    else if (a.rfind("--benchmark_out_format=", 0) == 0) {
+      if (a != "--benchmark_out_format=json") {
+        std::fprintf(stderr, "meshquery_bench: --benchmark_out is written as JSON only (got %s)\n", a.c_str());
+        return 2;
+      }
+    } else
       argv[kept++] = argv[i];
   }
   argc = kept;
@@ -160,7 +174,18 @@ int main(int argc, char** argv) {
 
   RatioReporter reporter(isatty(fileno(stdout)) ? benchmark::ConsoleReporter::OO_ColorTabular
                                                  : benchmark::ConsoleReporter::OO_Tabular);
+  std::ofstream json;
+  if (!json_path.empty()) {
+    json.open(json_path);
+    if (!json) {
+      std::fprintf(stderr, "meshquery_bench: cannot write %s\n", json_path.c_str());
+      return 1;
+    }
+    reporter.tee_json(json);
+  }
   benchmark::RunSpecifiedBenchmarks(&reporter);
+  if (rounds > 0 && !config().quick) run_rounds(reporter, reporter.target_cases(2.0), rounds);
+  reporter.finish_json();
   std::ostringstream summary;
   reporter.write_summary(summary);
   std::cout << "\n## meshquery / reference (speedup = reference time / meshquery time, same work)\n\n"

@@ -18,11 +18,13 @@ cmd="tools/run.sh bench-report$(printf ' %q' "$@")"
 [ $# -eq 0 ] && cmd="tools/run.sh bench-report"
 mode=full
 reps=""
+rounds=""
 interleaved=""
 for a in "$@"; do
   [ "$a" = --quick ] && mode="quick (CI-sized: small scenes, 2 iterations per case)"
   case "$a" in
     --benchmark_repetitions=*) reps="${a#--benchmark_repetitions=}" ;;
+    --mq_rounds=*) rounds="${a#--mq_rounds=}" ;;
     --benchmark_enable_random_interleaving=true) interleaved="; repetitions of all cases run in random order, so slow drift of the machine's load spreads over every case" ;;
   esac
 done
@@ -68,6 +70,11 @@ isa="$(grep -o -w -E 'avx512f|avx2' /proc/cpuinfo | sort -u | tr '\n' ' ')"
   echo "  the same process (> 1: meshquery faster). Targets are the issues' goals."
   if [ "$mode" = full ]; then
     echo "- Build and tree-file load times (both sides) are the fastest of 3 repetitions (bench/NOTES.md)."
+  fi
+  if [ -n "$rounds" ] && [ "$mode" = full ]; then
+    echo "- After the main pass, every case that a ratio row with a target compares (under 2 s per iteration) ran"
+    echo "  $rounds more time(s), one case at a time, the order reversed each round; each case's time is its fastest run"
+    echo "  over all passes, for meshquery and the references alike (run_rounds in bench/bench_registry.hpp)."
   fi
   if [ -n "$reps" ]; then
     echo "- Each time is the fastest of $reps repetitions (per repetition: the mean over its iterations), for meshquery"
