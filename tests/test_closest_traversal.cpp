@@ -4,6 +4,7 @@
 #include <doctest/doctest.h>
 
 #include <algorithm>
+#include <bit>
 #include <cfloat>
 #include <cmath>
 #include <cstdint>
@@ -33,14 +34,15 @@ struct Width {
 
 }  // namespace
 
-TEST_CASE_TEMPLATE("closest traversal: near_far_slots orders hit lanes far to near", T, Width<4>, Width<8>) {
+TEST_CASE_TEMPLATE("closest traversal: near_far_slots orders hit lanes far to near, nearest_lane agrees", T, Width<4>,
+                   Width<8>) {
   constexpr int W = T::value;
   mq::test::Rng rng(42);
   const float nan = std::numeric_limits<float>::quiet_NaN();
-  const float pool[] = {0.0f, -0.0f, 1.0f, 1.0f, 2.5f, 1e-30f, 3e38f, mq::inf, nan, 7.0f};
+  const float pool[] = {0.0f, -0.0f, 1.0f, 1.0f, 2.5f, 1e-30f, 3e38f, mq::inf, nan, 7.0f, FLT_MAX};
   for (int trial = 0; trial < 4000; ++trial) {
     alignas(64) float d[W];
-    for (float& x : d) x = trial % 2 ? pool[rng.below(10)] : float(rng.below(1000)) * 0.25f;
+    for (float& x : d) x = trial % 2 ? pool[rng.below(11)] : float(rng.below(1000)) * 0.25f;
     std::uint32_t bits = std::uint32_t(rng.below(1u << W));
     if (bits == 0) bits = 1;
     const int n = simd::popcount(bits);
@@ -59,11 +61,15 @@ TEST_CASE_TEMPLATE("closest traversal: near_far_slots orders hit lanes far to ne
       CHECK(owner[slot[i]] == -1);
       owner[slot[i]] = i;
     }
-    // Slot n-1 (popped first) is the nearest; non-NaN distances never increase from slot n-1 down to 0.
+    // Slot n-1 (popped first) is the nearest; non-NaN distances never increase from slot n-1 down to 0 (the keys
+    // are capped just below FLT_MAX, so FLT_MAX and +inf order as equals, by lane).
+    const float cap = std::bit_cast<float>(0x7F7FFFF0u);
     for (int s = n - 1; s > 0; --s) {
       const float near = d[owner[s]], far = d[owner[s - 1]];
-      if (!std::isnan(near) && !std::isnan(far)) CHECK(std::fabs(near) <= std::fabs(far));
+      if (!std::isnan(near) && !std::isnan(far)) CHECK(std::min(std::fabs(near), cap) <= std::min(std::fabs(far), cap));
     }
+    // The traversal descends into nearest_lane and never pushes slot n-1: they must be the same lane.
+    CHECK(nearest_lane<W>(simd::load<W>(d), simd::mask_from_bits<W>(bits)) == owner[n - 1]);
   }
 }
 

@@ -141,11 +141,13 @@ void traverse_nearest(std::span<const WideNode<W>> nodes, std::span<const Triang
         }
         alignas(64) std::int32_t slot[W];
         near_far_slots<W>(d2v, hit, n, slot);
+        // The nearest child straight from the node (its lane from the smallest order key): the next node's address
+        // then does not wait for the slots' stores and reloads.
+        ref = node.child[nearest_lane<W>(d2v, hit)];
         alignas(64) float d2[W];
         simd::store<W>(d2, d2v);
         Entry* top = stack.slots();
         for (int i = 0; i < W; ++i) top[slot[i]] = Entry{d2[i], node.child[i]};
-        ref = top[n - 1].ref;
         // The second nearest is the likeliest next pop: start its cache misses now (armadillo, uniform points, CPU
         // time: -3.5% at 52K triangles, -10% at 832K; prefetching the third too gained nothing more).
         if (n > 1) prefetch_child<W>(nodes, blocks, top[n - 2].ref);

@@ -4,11 +4,25 @@
 // all inner nodes (callgrind --branch-sim: 47 mispredicts per query on armadillo, of 156). Each hit child gets its
 // rank by distance from W broadcast compares, and the rank gives its stack slot directly, in the spirit of the
 // rank-and-scatter child ordering of wide-BVH traversers (tinybvh BVH8_CPU, Embree's sorting networks).
+#include <bit>
 #include <cstdint>
 
 #include "simd/vfloat.hpp"
 
 namespace mq::detail {
+
+/// Unique keys that order like the distances: the float bits (non-negative floats order as integers; the sign bit
+/// is cleared so -0 and negative NaNs cannot sort first) with the lane index in the 4 lowest mantissa bits, capped
+/// below +inf so that every hit lane's key is a finite float's bits (nearest_lane reduces them as floats). Culled
+/// lanes get +inf, above every hit lane's key, so no hit lane ever counts them.
+template <int W>
+inline simd::vint<W> order_keys(const simd::vfloat<W>& d2, const simd::vmask<W>& hit) {
+  using VI = simd::vint<W>;
+  const simd::vimask<W> ihit(xsimd::bool_cast(hit));
+  const VI lane = simd::lane_index<W>();
+  const VI key = xsimd::min((simd::as_int<W>(d2) & VI(0x7FFFFFF0)) | lane, VI(0x7F7FFFF0) | lane);
+  return simd::select<W>(ihit, key, VI(0x7F800000));
+}
 
 /// Stack slots for the children of one node, far to near. `d2` holds the W child distances (any values, NaN
 /// included), `hit` the children to keep (n = popcount of its bits, n >= 1). Writes slot[i] = n - 1 - rank(i) for
@@ -18,11 +32,7 @@ template <int W>
 inline void near_far_slots(const simd::vfloat<W>& d2, const simd::vmask<W>& hit, int n, std::int32_t (&slot)[W]) {
   static_assert(W <= 16);
   using VI = simd::vint<W>;
-  const simd::vimask<W> ihit(xsimd::bool_cast(hit));
-  // Unique keys that order like the distances: the float bits (non-negative floats order as integers; the sign
-  // bit is cleared so -0 and negative NaNs cannot sort first) with the lane index in the 4 lowest mantissa bits.
-  // Culled lanes get the largest key, so no hit lane ever counts them.
-  const VI key = simd::select<W>(ihit, (simd::as_int<W>(d2) & VI(0x7FFFFFF0)) | simd::lane_index<W>(), VI(0x7FFFFFFF));
+  const VI key = order_keys<W>(d2, hit);
   alignas(64) std::int32_t k[W];
   key.store_aligned(k);
   VI rank(0);
@@ -34,7 +44,15 @@ inline void near_far_slots(const simd::vfloat<W>& d2, const simd::vmask<W>& hit,
       rank = rank + simd::select<W>(VI(k[j]) < key, VI(1), VI(0));  // AVX-512 masks are bit sets
     }
   }
+  const simd::vimask<W> ihit(xsimd::bool_cast(hit));
   simd::select<W>(ihit, VI(n - 1) - rank, VI(W)).store_aligned(slot);
+}
+
+/// The lane that near_far_slots puts nearest (slot n - 1), for the same d2 and hit (at least one hit lane).
+template <int W>
+inline int nearest_lane(const simd::vfloat<W>& d2, const simd::vmask<W>& hit) {
+  // The smallest key, as floats: the hit lanes' keys are finite non-negative floats and order as their bits.
+  return int(std::bit_cast<std::uint32_t>(simd::reduce_min<W>(simd::as_float<W>(order_keys<W>(d2, hit)))) & 0xFu);
 }
 
 }  // namespace mq::detail
