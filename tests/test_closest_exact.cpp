@@ -7,6 +7,7 @@
 #include <cmath>
 #include <cstdint>
 #include <cstring>
+#include <limits>
 
 #include "bvh/triangle_block.hpp"
 #include "math/closest_triangle.hpp"
@@ -110,4 +111,36 @@ TEST_CASE_TEMPLATE("closest exact: on a real mesh, every lane of every block at 
     check_exact<W>(blk, tri, p, std::uint32_t(rng.below(1u << W)) | 1u);
   }
   CHECK(checked == 2 * 300 * W);
+}
+
+TEST_CASE_TEMPLATE("closest exact: the lanes that beat a best (dist2, prim), as the scalar rule decides", T, Width<4>,
+                   Width<8>) {
+  constexpr int W = T::value;
+  mq::test::Rng rng(77);
+  const double inf = std::numeric_limits<double>::infinity(), nan = std::numeric_limits<double>::quiet_NaN();
+  const double pool[] = {0.0, 1.0, 1.0, 2.0, 0.5, inf, nan, 1e300, 1.0 + 0x1p-52};
+  const std::uint32_t prims[] = {0u, 1u, 5u, 6u, 0x7FFFFFFFu, 0x80000000u, 0xFFFFFFFEu, mq::invalid_prim};
+  for (int trial = 0; trial < 20000; ++trial) {
+    TriangleBlock<W> blk{};
+    alignas(64) double d[W];
+    for (int i = 0; i < W; ++i) {
+      d[i] = pool[rng.below(9)];
+      blk.prim[i] = prims[rng.below(8)];
+    }
+    const double best2 = pool[rng.below(9)];
+    const std::uint32_t best_prim = prims[rng.below(8)];
+    const std::uint32_t lanes = std::uint32_t(rng.below(1u << W));
+    std::uint32_t below = 0, equal = 0;
+    lanes_below_or_equal<W>(d, lanes, best2, below, equal);
+    const std::uint32_t better = below | (equal & prims_below<W>(blk, best_prim));
+    for (int i = 0; i < W; ++i) {
+      CAPTURE(i);
+      const bool in = (lanes >> i) & 1u;
+      CHECK(((below >> i) & 1u) == (in && d[i] < best2));
+      CHECK(((equal >> i) & 1u) == (in && d[i] == best2));
+      // Best<W>::offer's rule (query/closest_point.cpp).
+      const bool wins = d[i] < best2 || (d[i] == best2 && blk.prim[i] < best_prim);
+      CHECK(((better >> i) & 1u) == (in && wins));
+    }
+  }
 }

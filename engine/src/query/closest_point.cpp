@@ -148,12 +148,18 @@ ClosestPoint closest_eager(const BvhArrays<W>& a, const ClosestFrames<W>* frames
     if (bits == 0) return;
     alignas(64) double e2[W];
     exact_lane_distance2<W>(blk, pd, bits, e2);
-    bool improved = false;
-    for (; bits != 0; bits = simd::clear_first(bits)) {
-      const int i = simd::first_bit(bits);
-      improved |= best.offer(blk, i, e2[i]);
+    // Only the lanes that beat the best as it stands are offered (one test for the block, rarely true: most
+    // candidates are ties around a closest corner, or the seed itself), so no branch per candidate lane. The best
+    // only improves while they are offered, so no other lane could have won.
+    std::uint32_t below, equal;
+    lanes_below_or_equal<W>(e2, bits, best.dist2, below, equal);
+    std::uint32_t better = below | (equal & prims_below<W>(blk, best.prim));
+    if (better == 0) return;
+    for (; better != 0; better = simd::clear_first(better)) {
+      const int i = simd::first_bit(better);
+      best.offer(blk, i, e2[i]);
     }
-    if (improved) tighten();
+    tighten();
   };
   if (seed.block == nullptr)
     traverse_best_first<W>(a.nodes, a.blocks, frames_data(frames), p, bound2, visit);

@@ -163,4 +163,30 @@ template <int W>
   }
 }
 
+/// The lanes i of `lanes` whose d[i] is below best2 (`below`) and equal to it (`equal`), finite or infinite d[i] and
+/// best2 (NaN lanes: in neither). `d` as exact_lane_distance2 leaves it (lanes outside `lanes` are ignored).
+template <int W>
+[[gnu::always_inline]] inline void lanes_below_or_equal(const double (&d)[W], std::uint32_t lanes, double best2,
+                                                        std::uint32_t& below, std::uint32_t& equal) {
+  constexpr int D = W < exact_lanes::max_double_lanes ? W : exact_lanes::max_double_lanes;
+  using VD = exact_lanes::vdouble<D>;
+  below = 0, equal = 0;
+  for (int k = 0; k < W; k += D) {
+    const VD v = VD::load_unaligned(d + k);
+    below |= exact_lanes::bits_of<D>(v < VD(best2)) << k;
+    equal |= exact_lanes::bits_of<D>(v == VD(best2)) << k;
+  }
+  below &= lanes, equal &= lanes;
+}
+
+/// The lanes of blk whose prim id is below `prim`, as unsigned integers (padding lanes hold invalid_prim, the largest:
+/// never below). With lanes_below_or_equal, the lanes that beat a best (dist2, prim) under the naive scene's rule.
+template <int W>
+[[gnu::always_inline]] inline std::uint32_t prims_below(const TriangleBlock<W>& blk, std::uint32_t prim) {
+  // Unsigned order through signed compares: flip the sign bits.
+  const simd::vint<W> flip(std::int32_t(0x80000000u));
+  const simd::vint<W> lanes = simd::load_int<W>(blk.prim) ^ flip;
+  return simd::movemask<W>(simd::as_fmask<W>(lanes < (simd::vint<W>(std::int32_t(prim)) ^ flip)));
+}
+
 }  // namespace mq::detail
