@@ -73,23 +73,31 @@ std::size_t check_conservative(const BvhArrays<W>& a, const ClosestFrames<W>& f)
       const ChildFrames<W>& fr = f.frames[n];
       const std::uint32_t ref = a.nodes[n].child[slot];
       if (ChildRef::is_empty(ref)) {
-        for (int k = 0; k < 3; ++k) {
+        for (int k = 0; k < 5; ++k) {
           CHECK(fr.lo[k][slot] == -inf);
           CHECK(fr.hi[k][slot] == inf);
         }
         continue;
       }
-      DVec3 ax[3];
+      DVec3 ax[5];
       for (int k = 0; k < 3; ++k) ax[k] = {fr.ax[k][0][slot], fr.ax[k][1][slot], fr.ax[k][2][slot]};
+      // The turned box's axes, exactly as defined (ChildFrames): (axis_1 +- axis_2) r.
+      ax[3] = (ax[1] + ax[2]) * double(frame_turn);
+      ax[4] = (ax[2] - ax[1]) * double(frame_turn);
       for (int k = 0; k < 3; ++k) {
         CHECK(std::fabs(dot(ax[k], ax[k]) - 1.0) < 1e-6);
         CHECK(std::fabs(dot(ax[k], ax[(k + 1) % 3])) < 1e-6);
       }
+      for (int k = 3; k < 5; ++k) {
+        CHECK(std::fabs(dot(ax[k], ax[k]) - 1.0) < 1e-6);
+        CHECK(std::fabs(dot(ax[k], ax[0])) < 1e-6);
+      }
+      CHECK(std::fabs(dot(ax[3], ax[4])) < 1e-6);
       std::vector<std::pair<std::uint32_t, int>> lanes;
       lanes_under<W>(a, ref, lanes);
       for (auto [b, i] : lanes)
         for (int c = 0; c < 3; ++c)
-          for (int k = 0; k < 3; ++k) {
+          for (int k = 0; k < 5; ++k) {
             const double t = dot(ax[k], corner(a.blocks[b], i, c));
             ++checked;
             if (!(t >= fr.lo[k][slot] && t <= fr.hi[k][slot])) ++bad;

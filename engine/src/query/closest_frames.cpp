@@ -77,8 +77,9 @@ template <int W, class Under>
 void slot_frame(std::span<const TriangleBlock<W>> blocks, const Under& under, int lane, ChildFrames<W>& out) {
   constexpr float inf = std::numeric_limits<float>::infinity();
   if (under.empty()) {
-    for (int k = 0; k < 3; ++k) {
+    for (int k = 0; k < 3; ++k)
       for (int c = 0; c < 3; ++c) out.ax[k][c][lane] = 0.0f;
+    for (int k = 0; k < 5; ++k) {
       out.lo[k][lane] = -inf;
       out.hi[k][lane] = inf;
     }
@@ -126,8 +127,8 @@ void slot_frame(std::span<const TriangleBlock<W>> blocks, const Under& under, in
   // Pass 2: extents along each axis, in float SIMD, with the largest coordinate magnitude for the rounding bound:
   // each t = a.v is a sum of three rounded products, so |fl(t) - t| <= 3.01 u (|ax vx| + |ay vy| + |az vz|)
   // <= 3.01 u sqrt(3) max|v_i| (|a| <= 1 + u), u = 2^-24. The bounds are widened by 8 u max|v_i|, then stepped out.
-  V lo[3], hi[3], big(0.0f);
-  for (int k = 0; k < 3; ++k) lo[k] = V(inf), hi[k] = V(-inf);
+  V lo[5], hi[5], big(0.0f);
+  for (int k = 0; k < 5; ++k) lo[k] = V(inf), hi[k] = V(-inf);
   for (std::size_t j = 0; j < under.size(); ++j) {
     const TriangleBlock<W>& b = blocks[under[j]];
     const V xs[3] = {load<W>(b.v0_x), load<W>(b.v1_x), load<W>(b.v2_x)};
@@ -135,15 +136,21 @@ void slot_frame(std::span<const TriangleBlock<W>> blocks, const Under& under, in
     const V zs[3] = {load<W>(b.v0_z), load<W>(b.v1_z), load<W>(b.v2_z)};
     for (int c = 0; c < 3; ++c) {
       big = simd::max<W>(big, simd::max<W>(simd::abs<W>(xs[c]), simd::max<W>(simd::abs<W>(ys[c]), simd::abs<W>(zs[c]))));
-      for (int k = 0; k < 3; ++k) {
-        const V t = V(fa[k].x) * xs[c] + V(fa[k].y) * ys[c] + V(fa[k].z) * zs[c];
-        lo[k] = simd::min<W>(lo[k], t);
-        hi[k] = simd::max<W>(hi[k], t);
+      V t[5];
+      for (int k = 0; k < 3; ++k) t[k] = V(fa[k].x) * xs[c] + V(fa[k].y) * ys[c] + V(fa[k].z) * zs[c];
+      t[3] = (t[1] + t[2]) * V(frame_turn);  // as point_frames_distance2 forms them
+      t[4] = (t[2] - t[1]) * V(frame_turn);
+      for (int k = 0; k < 5; ++k) {
+        lo[k] = simd::min<W>(lo[k], t[k]);
+        hi[k] = simd::max<W>(hi[k], t[k]);
       }
     }
   }
-  const double widen = 8.0 * 0x1p-24 * double(simd::reduce_max<W>(big));
-  for (int k = 0; k < 3; ++k) {
+  // The turned axes' t = fl(fl(t1) +- fl(t2)) r: |fl(t) - t| <= r (5.22 + 5.22 + 3.47) u + 2.45 u < 12.3 u in units of
+  // max|v_i| (the errors of axes 1 and 2, the sum's and the product's rounding), so they are widened by 16 u.
+  const double unit = 0x1p-24 * double(simd::reduce_max<W>(big));
+  for (int k = 0; k < 5; ++k) {
+    const double widen = (k < 3 ? 8.0 : 16.0) * unit;
     out.lo[k][lane] = std::nextafter(float(double(simd::reduce_min<W>(lo[k])) - widen), -inf);
     out.hi[k][lane] = std::nextafter(float(double(simd::reduce_max<W>(hi[k])) + widen), inf);
   }

@@ -26,19 +26,25 @@ namespace mq::detail {
 
 /// The oriented boxes of the W child slots of one node, structure of arrays: slot i's box is the set of x with
 /// lo[k][i] <= axis_k(i) . x <= hi[k][i] for k = 0, 1, 2, where axis_k(i) = (ax[k][0][i], ax[k][1][i], ax[k][2][i]),
-/// three float unit vectors orthogonal to float precision. Conservative: every corner of every triangle under the
-/// slot satisfies it in exact arithmetic (bounds rounded outward). Empty slots: zero axes and lo = -inf, hi = +inf
-/// (never constrain; the node test culls them by their child reference).
-/// W = 8: 480 bytes (15 x 8 floats); W = 4: 240 bytes.
+/// three float unit vectors orthogonal to float precision; and a second box, the first turned by 45 degrees about
+/// axis 0: the same for k = 3, 4 with axis_3 = (axis_1 + axis_2) r and axis_4 = (axis_2 - axis_1) r, r =
+/// float(1/sqrt(2)) (their projections are formed from axis 1's and 2's, see point_frames_distance2), so the slot is
+/// bounded by an octagonal prism. Conservative: every corner of every triangle under the slot satisfies it in exact
+/// arithmetic (bounds rounded outward). Empty slots: zero axes and lo = -inf, hi = +inf (never constrain; the node
+/// test culls them by their child reference).
+/// W = 8: 608 bytes (19 x 8 floats); W = 4: 304 bytes.
 template <int W>
 struct alignas(W * 4) ChildFrames {
   float ax[3][3][W];  ///< [axis k][component x, y, z][slot]
-  float lo[3][W];     ///< [axis k][slot]
-  float hi[3][W];
+  float lo[5][W];     ///< [axis k][slot]
+  float hi[5][W];
 };
 
-static_assert(sizeof(ChildFrames<8>) == 480);
-static_assert(sizeof(ChildFrames<4>) == 240);
+static_assert(sizeof(ChildFrames<8>) == 608);
+static_assert(sizeof(ChildFrames<4>) == 304);
+
+/// r of the turned axes 3 and 4 (see ChildFrames).
+inline constexpr float frame_turn = 0.70710678118654752f;
 
 /// The frames of every node, frames[n] for nodes[n].
 template <int W>
@@ -61,14 +67,17 @@ inline simd::vfloat<W> point_frames_distance2(const ChildFrames<W>& f, Vec3 p) {
   using V = simd::vfloat<W>;
   using simd::load;
   const V px(p.x), py(p.y), pz(p.z), zero(0.0f);
-  V d2(0.0f);
-  for (int k = 0; k < 3; ++k) {
-    const V t = load<W>(f.ax[k][0]) * px + load<W>(f.ax[k][1]) * py + load<W>(f.ax[k][2]) * pz;
-    // max(.., 0) last: a NaN gap (inf - inf) becomes 0 (no constraint) under the SSE/AVX max convention.
-    const V gap = simd::max<W>(simd::max<W>(load<W>(f.lo[k]) - t, t - load<W>(f.hi[k])), zero);
-    d2 = d2 + gap * gap;
-  }
-  return d2;
+  V t[5];
+  for (int k = 0; k < 3; ++k) t[k] = load<W>(f.ax[k][0]) * px + load<W>(f.ax[k][1]) * py + load<W>(f.ax[k][2]) * pz;
+  t[3] = (t[1] + t[2]) * V(frame_turn);
+  t[4] = (t[2] - t[1]) * V(frame_turn);
+  // max(.., 0) last: a NaN gap (inf - inf) becomes 0 (no constraint) under the SSE/AVX max convention.
+  auto gap2 = [&](int k) {
+    const V gap = simd::max<W>(simd::max<W>(load<W>(f.lo[k]) - t[k], t[k] - load<W>(f.hi[k])), zero);
+    return gap * gap;
+  };
+  // The farther of the two boxes (both hold the slot's triangles, so both distances are lower bounds).
+  return gap2(0) + simd::max<W>(gap2(1) + gap2(2), gap2(3) + gap2(4));
 }
 
 }  // namespace mq::detail
