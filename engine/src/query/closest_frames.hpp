@@ -58,9 +58,10 @@ struct ClosestFrames {
 template <int W>
 ClosestFrames<W> compute_closest_frames(std::span<const WideNode<W>> nodes, std::span<const TriangleBlock<W>> blocks);
 
-/// Lane i: squared distance from p to slot i's oriented box, a lower bound of the squared distance from p to every
-/// triangle under the slot, up to float rounding: below 8 ulp of max(|p|, the tree's coordinates) in distance (the
-/// traversal's slack covers it). 0 for empty slots; NaN never arises for finite p with finite bounds, and an
+/// Lane i: squared distance from p to slot i's octagonal prism (the larger of its two oriented boxes' distances), a
+/// lower bound of the squared distance from p to every triangle under the slot, up to float rounding: below 8 ulp of
+/// max(|p|, the tree's coordinates) in distance (the turned axes' projections err by up to 6.2 ulp; the traversal's
+/// slack covers it). 0 for empty slots; NaN never arises for finite p with finite bounds, and an
 /// infinite term (|p| near FLT_MAX) only makes the bound +inf where the true distance overflows float too.
 template <int W>
 inline simd::vfloat<W> point_frames_distance2(const ChildFrames<W>& f, Vec3 p) {
