@@ -84,6 +84,24 @@ TEST_CASE("simd layer: 8x8 transpose") {
   mq::detail::simd::transpose_8x8(in + 1, &out[0][0] + 8, 16);  // unaligned input
   for (int i = 0; i < 8; ++i)
     for (int j = 0; j < 8; ++j) CHECK(out[j][8 + i] == in[1 + 8 * i + j]);
+
+  // The in-register form, and (AVX-512) two halves joined into 16 lanes.
+  mq::detail::simd::vfloat<8> t[8], u[8];
+  mq::detail::simd::transpose_8x8(in + 1, t);
+  for (int j = 0; j < 8; ++j)
+    for (int i = 0; i < 8; ++i) CHECK(mq::detail::simd::lane<8>(t[j], i) == in[1 + 8 * i + j]);
+#if defined(__AVX512F__)
+  mq::detail::simd::transpose_8x8(in, u);
+  for (int j = 0; j < 8; ++j) {
+    const mq::detail::simd::vfloat<16> c = mq::detail::simd::concat(t[j], u[j]);
+    for (int i = 0; i < 8; ++i) {
+      CHECK(mq::detail::simd::lane<16>(c, i) == in[1 + 8 * i + j]);
+      CHECK(mq::detail::simd::lane<16>(c, 8 + i) == in[8 * i + j]);
+    }
+  }
+#else
+  (void)u;
+#endif
 }
 
 TEST_CASE_TEMPLATE("simd layer matches scalar loops", L, Lanes<4>, Lanes<8>) { check_lanes<L::W>(); }

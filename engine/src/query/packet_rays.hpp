@@ -36,27 +36,43 @@ void setup(std::span<const Ray> rays, PacketRays<P>& pk, std::uint32_t& valid, s
   using namespace simd;
   constexpr int L = PacketRays<P>::L;
   using vf = vfloat<L>;
-  alignas(64) float in[8][P];  // ox oy oz dx dy dz tmin tmax
+  // The fields ox oy oz dx dy dz tmin tmax of the rays, SoA: C vectors of L lanes each, kept in registers (a
+  // vector load of values just stored in pieces would stall on store forwarding).
+  vf in[8][PacketRays<P>::C];
   const int n = static_cast<int>(rays.size());
   static_assert(sizeof(Ray) == 8 * sizeof(float) && offsetof(Ray, tmax) == 7 * sizeof(float));
+  static_assert(L == 8 || L == 16);
   if (n == P) {  // full packet: 8 x 8 transposes of the 32-byte records
-    for (int i = 0; i < P; i += 8) transpose_8x8(&rays[i].origin.x, &in[0][0] + i, P);
+    for (int c = 0; c < PacketRays<P>::C; ++c) {
+      vfloat<8> t[L / 8][8];
+      for (int h = 0; h < L / 8; ++h) transpose_8x8(&rays[c * L + h * 8].origin.x, t[h]);
+      for (int k = 0; k < 8; ++k) {
+        if constexpr (L == 8) {
+          in[k][c] = t[0][k];
+        } else {
+          in[k][c] = concat(t[0][k], t[1][k]);
+        }
+      }
+    }
   } else {
+    alignas(64) float buf[8][P];
     for (int i = 0; i < P; ++i) {
       const Ray& r = rays[i < n ? i : 0];
-      in[0][i] = r.origin.x, in[1][i] = r.origin.y, in[2][i] = r.origin.z;
-      in[3][i] = r.direction.x, in[4][i] = r.direction.y, in[5][i] = r.direction.z;
-      in[6][i] = r.tmin, in[7][i] = r.tmax;
+      buf[0][i] = r.origin.x, buf[1][i] = r.origin.y, buf[2][i] = r.origin.z;
+      buf[3][i] = r.direction.x, buf[4][i] = r.direction.y, buf[5][i] = r.direction.z;
+      buf[6][i] = r.tmin, buf[7][i] = r.tmax;
     }
+    for (int k = 0; k < 8; ++k)
+      for (int c = 0; c < PacketRays<P>::C; ++c) in[k][c] = load<L>(buf[k] + c * L);
   }
   valid = packet = 0;
   const vf big(inf), zero(0.0f), eps(node_widen), limit(1e37f);
   for (int c = 0; c < PacketRays<P>::C; ++c) {
-    vmask<L> ok = load<L>(in[6] + c * L) <= load<L>(in[7] + c * L);  // tmin <= tmax, neither NaN
+    vmask<L> ok = in[6][c] <= in[7][c];  // tmin <= tmax, neither NaN
     // The fast form also needs tmin >= 0 (NodeRay::robust): its single-ray box test widens by one multiply.
-    vmask<L> nonzero = vf(0.0f) != vf(0.0f), some_rdir = nonzero, fast = ok & (load<L>(in[6] + c * L) >= zero);
+    vmask<L> nonzero = vf(0.0f) != vf(0.0f), some_rdir = nonzero, fast = ok & (in[6][c] >= zero);
     for (int k = 0; k < 3; ++k) {
-      const vf o = load<L>(in[k] + c * L), d = load<L>(in[3 + k] + c * L);
+      const vf o = in[k][c], d = in[3 + k][c];
       pk.org[k][c] = o;
       pk.dir[k][c] = d;
       ok = ok & (abs<L>(o) < big) & (abs<L>(d) < big);
@@ -78,8 +94,8 @@ void setup(std::span<const Ray> rays, PacketRays<P>& pk, std::uint32_t& valid, s
     const std::uint32_t v = movemask<L>(ok & nonzero & some_rdir) & in_range;
     valid |= v << (c * L);
     packet |= (v & movemask<L>(fast)) << (c * L);
-    pk.tmin[c] = load<L>(in[6] + c * L);
-    pk.tfar[c] = load<L>(in[7] + c * L);
+    pk.tmin[c] = in[6][c];
+    pk.tfar[c] = in[7][c];
   }
 }
 

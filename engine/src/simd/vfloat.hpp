@@ -323,6 +323,44 @@ inline int popcount(std::uint32_t m) { return __builtin_popcount(m); }
 
 // ---- transposes ----
 
+/// Reads 8 consecutive records of 8 floats (e.g. 8 mq::Ray, 32 bytes each; any alignment) and returns them
+/// transposed in registers: lane i of out[j] = in[i * 8 + j].
+inline void transpose_8x8(const float* in, vfloat<8> (&out)[8]) {
+  __m256 r[8];
+  for (int i = 0; i < 8; ++i) r[i] = _mm256_loadu_ps(in + 8 * i);
+  __m256 t[8];
+  for (int i = 0; i < 8; i += 2) {
+    t[i] = _mm256_unpacklo_ps(r[i], r[i + 1]);
+    t[i + 1] = _mm256_unpackhi_ps(r[i], r[i + 1]);
+  }
+  __m256 u[8];
+  for (int i = 0; i < 8; i += 4) {
+    u[i] = _mm256_shuffle_ps(t[i], t[i + 2], _MM_SHUFFLE(1, 0, 1, 0));
+    u[i + 1] = _mm256_shuffle_ps(t[i], t[i + 2], _MM_SHUFFLE(3, 2, 3, 2));
+    u[i + 2] = _mm256_shuffle_ps(t[i + 1], t[i + 3], _MM_SHUFFLE(1, 0, 1, 0));
+    u[i + 3] = _mm256_shuffle_ps(t[i + 1], t[i + 3], _MM_SHUFFLE(3, 2, 3, 2));
+  }
+  for (int j = 0; j < 4; ++j) {
+    out[j] = _mm256_permute2f128_ps(u[j], u[j + 4], 0x20);
+    out[j + 4] = _mm256_permute2f128_ps(u[j], u[j + 4], 0x31);
+  }
+}
+
+#if defined(__AVX512F__)
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC diagnostic push  // GCC bug 105593: the insert's undefined pass-through operand
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+#pragma GCC diagnostic ignored "-Wuninitialized"
+#endif
+/// The 16 lanes lo[0..7], hi[0..7].
+inline vfloat<16> concat(const vfloat<8>& lo, const vfloat<8>& hi) {
+  return _mm512_castpd_ps(_mm512_insertf64x4(_mm512_castps_pd(_mm512_castps256_ps512(lo)), _mm256_castps_pd(hi), 1));
+}
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC diagnostic pop
+#endif
+#endif
+
 /// Reads 8 consecutive records of 8 floats (e.g. 8 mq::Ray, 32 bytes each; any alignment) and writes them
 /// transposed: out[j * out_stride + i] = in[i * 8 + j]. `out` rows must be 32-byte aligned.
 inline void transpose_8x8(const float* in, float* out, int out_stride) {
