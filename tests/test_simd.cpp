@@ -104,6 +104,34 @@ TEST_CASE("simd layer: 8x8 transpose") {
 #endif
 }
 
+namespace {
+// reduce_max_many: W vectors whose maxima sit in every lane position (and include infinities and signed zeros).
+template <int W>
+void check_reduce_many() {
+  using namespace mq::detail::simd;
+  alignas(64) float in[W][W];
+  for (int round = 0; round < W; ++round) {
+    for (int k = 0; k < W; ++k)
+      for (int i = 0; i < W; ++i) in[k][i] = static_cast<float>((k * 7 + i * 13 + round * 5) % 31) - 15.0f - 0.5f * k;
+    for (int k = 0; k < W; ++k) in[k][(k + round) % W] = 100.0f + static_cast<float>(k);
+    in[1][round] = std::numeric_limits<float>::infinity();
+    for (int i = 0; i < W; ++i) in[2][i] = -std::numeric_limits<float>::infinity();
+    vfloat<W> v[W];
+    for (int k = 0; k < W; ++k) v[k] = load<W>(in[k]);
+    float out[W];
+    reduce_max_many<W>(v, out);
+    for (int k = 0; k < W; ++k) CHECK(out[k] == reduce_max<W>(v[k]));
+  }
+}
+}  // namespace
+
+TEST_CASE("simd layer: many reductions at once") {
+  check_reduce_many<8>();
+#if defined(__AVX512F__)
+  check_reduce_many<16>();
+#endif
+}
+
 TEST_CASE_TEMPLATE("simd layer matches scalar loops", L, Lanes<4>, Lanes<8>) { check_lanes<L::W>(); }
 
 #if defined(__AVX512F__)

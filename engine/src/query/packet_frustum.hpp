@@ -18,16 +18,21 @@
 
 namespace mq::detail::packet_detail {
 
-/// Per-axis bounds of a packet's rays, W lanes wide (broadcast).
+/// Per-axis bounds of a packet's rays.
 template <int W>
 struct PacketFrustum {
-  using vf = simd::vfloat<W>;
-  vf r_min[3], r_max[3];           ///< min / max of 1/d over the rays
-  vf cn_max[3], cn_abs[3];         ///< max and max |.| of the near-plane constants
-  vf cf_min[3], cf_abs[3];         ///< min and max |.| of the far-plane constants
-  vf tmin;                         ///< smallest tmin of the rays
+  /// Per axis a, from 6a: the min and max of 1/d, the max and max |.| of the near-plane constants, the min and max
+  /// |.| of the far-plane constants; then the smallest tmin. One array: make_packet_frustum reduces them at once.
+  alignas(64) float bounds[19];
   int near_off[3], far_off[3];     ///< float offsets of the near / far plane arrays in a WideNode<W>
   bool usable = false;             ///< false: the rays do not share an octant (no culling)
+  float r_min(int a) const { return bounds[6 * a]; }
+  float r_max(int a) const { return bounds[6 * a + 1]; }
+  float cn_max(int a) const { return bounds[6 * a + 2]; }
+  float cn_abs(int a) const { return bounds[6 * a + 3]; }
+  float cf_min(int a) const { return bounds[6 * a + 4]; }
+  float cf_abs(int a) const { return bounds[6 * a + 5]; }
+  float tmin() const { return bounds[18]; }
 };
 
 // GCC 12 bug 105593 (see simd/vfloat.hpp): its 16-lane reductions, inlined here, trip -W(maybe-)uninitialized.
@@ -37,18 +42,18 @@ struct PacketFrustum {
 #pragma GCC diagnostic ignored "-Wuninitialized"
 #endif
 /// Builds the frustum of the rays in `rays` (bit i = ray i, not empty) of a packet `pk` (PacketRays<P>: SoA
-/// vectors rdir, c_lo, c_hi, tmin of L lanes, C of them), with masked SIMD reductions.
+/// vectors rdir, c_lo, c_hi, tmin of L lanes, C of them): masked lane-wise accumulation, then all 19 horizontal
+/// reductions at once (a minimum as the maximum of the negated values, which is exact).
 template <int W, class Packet>
 void make_packet_frustum(const Packet& pk, std::uint32_t rays, PacketFrustum<W>& f) {
   using namespace simd;
   constexpr int L = Packet::L, C = Packet::C;
   using vl = vfloat<L>;
-  using vf = vfloat<W>;
   f.usable = false;
-  const vl pinf(inf), ninf(-inf), zero(0.0f);
-  vl tmin_min = pinf;
+  const vl ninf(-inf);
+  // Per axis a, acc[6a + ...]: 0 -r_min, 1 r_max, 2 cn_max, 3 cn_abs, 4 -cf_min, 5 cf_abs; acc[18]: -tmin.
+  vl acc[19];
   for (int a = 0; a < 3; ++a) {
-    vl r_min = pinf, r_max = ninf, cn_max = ninf, cn_abs = zero, cf_min = pinf, cf_abs = zero;
     std::uint32_t negative = 0;
     for (int c = 0; c < C; ++c) {
       const std::uint32_t bits = (rays >> (c * L)) & (L == 32 ? ~0u : (1u << L) - 1u);
@@ -58,20 +63,27 @@ void make_packet_frustum(const Packet& pk, std::uint32_t rays, PacketFrustum<W>&
       negative |= neg_bits << (c * L);
       const vmask<L> neg = mask_from_bits<L>(neg_bits);
       const vl cn = select<L>(neg, pk.c_hi[a][c], pk.c_lo[a][c]), cf = select<L>(neg, pk.c_lo[a][c], pk.c_hi[a][c]);
-      r_min = min<L>(r_min, select<L>(in, r, pinf)), r_max = max<L>(r_max, select<L>(in, r, ninf));
-      cn_max = max<L>(cn_max, select<L>(in, cn, ninf)), cn_abs = max<L>(cn_abs, select<L>(in, abs<L>(cn), zero));
-      cf_min = min<L>(cf_min, select<L>(in, cf, pinf)), cf_abs = max<L>(cf_abs, select<L>(in, abs<L>(cf), zero));
-      if (a == 0) tmin_min = min<L>(tmin_min, select<L>(in, pk.tmin[c], pinf));
+      const vl x[6] = {-r, r, cn, abs<L>(cn), -cf, abs<L>(cf)};
+      for (int k = 0; k < 6; ++k) {
+        const vl y = select<L>(in, x[k], ninf);
+        acc[6 * a + k] = c == 0 ? y : max<L>(acc[6 * a + k], y);
+      }
+      if (a == 0) {
+        const vl y = select<L>(in, -pk.tmin[c], ninf);
+        acc[18] = c == 0 ? y : max<L>(acc[18], y);
+      }
     }
     if (negative != 0 && negative != rays) return;  // mixed octants
     const bool neg = negative != 0;
     f.near_off[a] = (neg ? 3 + a : a) * W;
     f.far_off[a] = (neg ? a : 3 + a) * W;
-    f.r_min[a] = vf(reduce_min<L>(r_min)), f.r_max[a] = vf(reduce_max<L>(r_max));
-    f.cn_max[a] = vf(reduce_max<L>(cn_max)), f.cn_abs[a] = vf(reduce_max<L>(cn_abs));
-    f.cf_min[a] = vf(reduce_min<L>(cf_min)), f.cf_abs[a] = vf(reduce_max<L>(cf_abs));
   }
-  f.tmin = vf(reduce_min<L>(tmin_min));
+  // Maxima of acc into f.bounds, then the minima un-negated.
+  int k = 0;
+  for (; k + L <= 19; k += L) reduce_max_many<L>(acc + k, f.bounds + k);
+  for (; k < 19; ++k) f.bounds[k] = reduce_max<L>(acc[k]);
+  for (int a = 0; a < 3; ++a) f.bounds[6 * a] = -f.bounds[6 * a], f.bounds[6 * a + 4] = -f.bounds[6 * a + 4];
+  f.bounds[18] = -f.bounds[18];
   f.usable = true;
 }
 #if defined(__GNUC__) && !defined(__clang__)
@@ -94,15 +106,16 @@ inline std::uint32_t frustum_boxes(const float* base, const PacketFrustum<W>& f,
   using namespace simd;
   using vf = vfloat<W>;
   const vf slack(1.0f / (1 << 20)), widen(1.0f / (1 << 19));
-  vf lo = f.tmin, hi(tfar_max);
+  vf lo(f.tmin()), hi(tfar_max);
   for (int a = 0; a < 3; ++a) {
     const vf pn = load<W>(base + f.near_off[a]), pf = load<W>(base + f.far_off[a]);
-    const vf n1 = pn * f.r_min[a], n2 = pn * f.r_max[a];
-    const vf near = min<W>(n1, n2) - f.cn_max[a];
-    const vf near_mag = max<W>(abs<W>(n1), abs<W>(n2)) + f.cn_abs[a];
-    const vf f1 = pf * f.r_min[a], f2 = pf * f.r_max[a];
-    const vf far = max<W>(f1, f2) - f.cf_min[a];
-    const vf far_mag = max<W>(abs<W>(f1), abs<W>(f2)) + f.cf_abs[a];
+    const vf r_min(f.r_min(a)), r_max(f.r_max(a));
+    const vf n1 = pn * r_min, n2 = pn * r_max;
+    const vf near = min<W>(n1, n2) - vf(f.cn_max(a));
+    const vf near_mag = max<W>(abs<W>(n1), abs<W>(n2)) + vf(f.cn_abs(a));
+    const vf f1 = pf * r_min, f2 = pf * r_max;
+    const vf far = max<W>(f1, f2) - vf(f.cf_min(a));
+    const vf far_mag = max<W>(abs<W>(f1), abs<W>(f2)) + vf(f.cf_abs(a));
     lo = max<W>(lo, fmadd<W>(-near_mag, slack, near));
     hi = min<W>(hi, fmadd<W>(far_mag, slack, far));
   }
