@@ -139,22 +139,48 @@ inline std::uint32_t intersect_child(const WideNode<W>& node, int k, const Packe
   return intersect_box<P>(lo, hi, pk, tnear);
 }
 
-/// The rays of the packet that may hit something in `root`'s subtree: those hitting the union of its child boxes
-/// (empty lanes, lo = +inf and hi = -inf, leave the union unchanged). A ray that misses the union misses every child
-/// box (intersect_box is monotone in the box), so it misses the whole tree. All rays when a bound is NaN (a tree
-/// loaded without validation), where the union could differ from the children's own tests.
-template <int W, int P>
-inline std::uint32_t rays_reaching_root(const WideNode<W>& root, const PacketRays<P>& pk) {
+/// The union of a node's child boxes (empty lanes, lo = +inf and hi = -inf, leave it unchanged), for the packet
+/// pre-test of rays_reaching_root; `ordered` is false when some bound is NaN (a tree loaded without validation).
+struct RootBox {
+  float lo[3], hi[3];
+  bool ordered;
+};
+
+/// A RootBox made on first use, so that packets of rays that cannot hit never read the tree; one per sequence of
+/// packets traced by one thread.
+struct LazyRootBox {
+  RootBox box;
+  bool ready = false;
+};
+
+template <int W>
+inline RootBox root_box(const WideNode<W>& root) {
   using namespace simd;
   const vfloat<W> b[6] = {load<W>(root.lo_x), load<W>(root.lo_y), load<W>(root.lo_z),
                           load<W>(root.hi_x), load<W>(root.hi_y), load<W>(root.hi_z)};
   vmask<W> ordered = b[0] == b[0];
   for (int k = 1; k < 6; ++k) ordered = ordered & (b[k] == b[k]);
-  if (movemask<W>(ordered) != (1u << W) - 1u) return ~0u;
-  const float lo[3] = {reduce_min<W>(b[0]), reduce_min<W>(b[1]), reduce_min<W>(b[2])};
-  const float hi[3] = {reduce_max<W>(b[3]), reduce_max<W>(b[4]), reduce_max<W>(b[5])};
+  RootBox r;
+  r.ordered = movemask<W>(ordered) == (1u << W) - 1u;
+  for (int a = 0; a < 3; ++a) r.lo[a] = reduce_min<W>(b[a]), r.hi[a] = reduce_max<W>(b[3 + a]);
+  return r;
+}
+
+/// The rays of the packet that may hit something in the subtree of the root whose root_box is `box`: those
+/// hitting the union. A ray that misses the union misses every child box (intersect_box is monotone in the box),
+/// so it misses the whole tree. All rays when a bound is NaN, where the union could differ from the children's own
+/// tests.
+template <int P>
+inline std::uint32_t rays_reaching_root(const RootBox& box, const PacketRays<P>& pk) {
+  if (!box.ordered) return ~0u;
   alignas(64) float tnear[P];
-  return intersect_box<P>(lo, hi, pk, tnear);
+  return intersect_box<P>(box.lo, box.hi, pk, tnear);
+}
+
+/// rays_reaching_root for the root node itself.
+template <int W, int P>
+inline std::uint32_t rays_reaching_root(const WideNode<W>& root, const PacketRays<P>& pk) {
+  return rays_reaching_root<P>(root_box<W>(root), pk);
 }
 
 }  // namespace packet_detail

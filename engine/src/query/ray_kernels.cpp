@@ -50,14 +50,15 @@ std::size_t packet_size(Kernel k, std::span<const Ray> rays) {
 
 /// Closest hits of rays[0, n <= P) as one packet, falling back to single rays if the tree is too deep.
 template <int W, int P>
-void closest_packet(const BvhScene<W>& scene, std::span<const Ray> rays, Hit* hits) {
+void closest_packet(const BvhScene<W>& scene, packet_detail::LazyRootBox& root, std::span<const Ray> rays,
+                    Hit* hits) {
   if (rays.size() == P) {  // a full packet: straight into the output
-    if (!trace_packet<W, P, false>(scene.arrays(), rays, hits))
+    if (!trace_packet<W, P, false>(scene.arrays(), root, rays, hits))
       for (std::size_t i = 0; i < P; ++i) hits[i] = scene.intersect(rays[i]);
     return;
   }
   Hit tmp[P];
-  if (trace_packet<W, P, false>(scene.arrays(), rays, tmp)) {
+  if (trace_packet<W, P, false>(scene.arrays(), root, rays, tmp)) {
     std::copy_n(tmp, rays.size(), hits);
   } else {
     for (std::size_t i = 0; i < rays.size(); ++i) hits[i] = scene.intersect(rays[i]);
@@ -66,9 +67,10 @@ void closest_packet(const BvhScene<W>& scene, std::span<const Ray> rays, Hit* hi
 
 /// Occlusion of rays[0, n <= P) as one packet, falling back to single rays if the tree is too deep.
 template <int W, int P>
-void occluded_packet(const BvhScene<W>& scene, std::span<const Ray> rays, std::uint8_t* out) {
+void occluded_packet(const BvhScene<W>& scene, packet_detail::LazyRootBox& root, std::span<const Ray> rays,
+                     std::uint8_t* out) {
   Hit tmp[P];
-  if (trace_packet<W, P, true>(scene.arrays(), rays, tmp)) {
+  if (trace_packet<W, P, true>(scene.arrays(), root, rays, tmp)) {
     for (std::size_t i = 0; i < rays.size(); ++i) out[i] = tmp[i].is_hit() ? 1 : 0;
   } else {
     for (std::size_t i = 0; i < rays.size(); ++i) out[i] = scene.occluded(rays[i]) ? 1 : 0;
@@ -167,12 +169,13 @@ void BvhScene<W>::intersect(std::span<const Ray> rays, std::span<Hit> hits, cons
             [&](std::size_t i) { hits[i] = intersect(rays[i]); });
         return;
       }
+      packet_detail::LazyRootBox root;  // per task: made by its first packet that reaches the tree
       for (std::size_t g = begin; g < end; ++g) {
         const std::size_t first = g * P, count = std::min(P, rays.size() - first);
         if (P == 8) {
-          closest_packet<W, 8>(*this, rays.subspan(first, count), hits.data() + first);
+          closest_packet<W, 8>(*this, root, rays.subspan(first, count), hits.data() + first);
         } else {
-          closest_packet<W, 16>(*this, rays.subspan(first, count), hits.data() + first);
+          closest_packet<W, 16>(*this, root, rays.subspan(first, count), hits.data() + first);
         }
       }
     });
@@ -198,12 +201,13 @@ void BvhScene<W>::occluded(std::span<const Ray> rays, std::span<std::uint8_t> ou
             [&](std::size_t i) { out[i] = occluded(rays[i]) ? 1 : 0; });
         return;
       }
+      packet_detail::LazyRootBox root;  // per task: made by its first packet that reaches the tree
       for (std::size_t g = begin; g < end; ++g) {
         const std::size_t first = g * P, count = std::min(P, rays.size() - first);
         if (P == 8) {
-          occluded_packet<W, 8>(*this, rays.subspan(first, count), out.data() + first);
+          occluded_packet<W, 8>(*this, root, rays.subspan(first, count), out.data() + first);
         } else {
-          occluded_packet<W, 16>(*this, rays.subspan(first, count), out.data() + first);
+          occluded_packet<W, 16>(*this, root, rays.subspan(first, count), out.data() + first);
         }
       }
     });

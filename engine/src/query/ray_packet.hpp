@@ -93,10 +93,11 @@ inline void set_tfar(PacketRays<P>& pk, int i, float t) {
 }  // namespace packet_detail
 
 /// Traces rays[0, n) (n <= P) as one packet; hits[i] (P entries) receives ray i's closest hit; AnyHit: hits[i]
-/// is a hit (prim set, t meaningless) when ray i is occluded. Returns false when a stack would overflow (the
-/// caller then answers the rays one by one).
+/// is a hit (prim set, t meaningless) when ray i is occluded. `root` caches root_box of the root node across the
+/// packets one thread traces. Returns false when a stack would overflow (the caller then answers the rays one by
+/// one).
 template <int W, int P, bool AnyHit>
-bool trace_packet(const BvhArrays<W>& bvh, std::span<const Ray> rays, Hit* hits) {
+bool trace_packet(const BvhArrays<W>& bvh, packet_detail::LazyRootBox& root, std::span<const Ray> rays, Hit* hits) {
   using namespace simd;
   using namespace packet_detail;
   PacketRays<P> pk;
@@ -118,7 +119,11 @@ bool trace_packet(const BvhArrays<W>& bvh, std::span<const Ray> rays, Hit* hits)
   if (packet == 0) return true;
   // Most packets of a camera miss the mesh (armadillo: 2 of 3 packets of 16 rays, sphere20k: 44%): one test
   // against the union of the root's child boxes answers them before the frustum is built.
-  packet &= rays_reaching_root<W, P>(bvh.nodes[0], pk);
+  if (!root.ready) {
+    root.box = root_box<W>(bvh.nodes[0]);
+    root.ready = true;
+  }
+  packet &= rays_reaching_root<P>(root.box, pk);
   if (packet == 0) return true;
 
   // The packet's frustum (packet_frustum.hpp). One octant: the coherent traversal (packet_coherent.hpp).
@@ -240,6 +245,13 @@ bool trace_packet(const BvhArrays<W>& bvh, std::span<const Ray> rays, Hit* hits)
       }
     }
   }
+}
+
+/// trace_packet making the root's box itself.
+template <int W, int P, bool AnyHit>
+bool trace_packet(const BvhArrays<W>& bvh, std::span<const Ray> rays, Hit* hits) {
+  packet_detail::LazyRootBox root;
+  return trace_packet<W, P, AnyHit>(bvh, root, rays, hits);
 }
 
 }  // namespace mq::detail
