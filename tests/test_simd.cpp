@@ -5,6 +5,7 @@
 #include <cstdint>
 #include <limits>
 
+#include "simd/reduce_many.hpp"
 #include "simd/vfloat.hpp"
 
 namespace {

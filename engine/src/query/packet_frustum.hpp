@@ -14,6 +14,7 @@
 #include <cstdint>
 
 #include "bvh/wide_node.hpp"
+#include "simd/reduce_many.hpp"
 #include "simd/vfloat.hpp"
 
 namespace mq::detail::packet_detail {
