@@ -45,6 +45,13 @@ inline std::uint32_t lane_bits(std::uint32_t mask, int c) {
   return (mask >> (c * L)) & (L == 32 ? ~0u : (1u << L) - 1u);
 }
 
+// GCC 12 bug 105593 (see simd/vfloat.hpp): the 16-lane intrinsics inlined into the coherent traversal trip
+// -W(maybe-)uninitialized.
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+#pragma GCC diagnostic ignored "-Wuninitialized"
+#endif
 /// Traces the packet rays `packet` (of rays[0, n), set up in `pk`) coherently. Preconditions: `frustum` was made
 /// from pk for `packet` and is usable; hits[i] holds ray i's answer so far (a miss to start fresh) and pk.tfar its
 /// upper bound. Returns false when the stack would overflow (hits are then incomplete).
@@ -172,5 +179,8 @@ bool trace_coherent(const BvhArrays<W>& bvh, std::span<const Ray> rays, PacketRa
     }
   }
 }
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC diagnostic pop
+#endif
 
 }  // namespace mq::detail::packet_detail

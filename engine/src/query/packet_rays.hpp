@@ -99,6 +99,13 @@ void setup(std::span<const Ray> rays, PacketRays<P>& pk, std::uint32_t& valid, s
   }
 }
 
+// GCC 12 bug 105593 (see simd/vfloat.hpp): the 16-lane intrinsics inlined into the packet box test trip
+// -W(maybe-)uninitialized.
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+#pragma GCC diagnostic ignored "-Wuninitialized"
+#endif
 /// Box test of the box [lo, hi] for all rays of the packet; returns the bit set of rays hitting it (before masking
 /// by the active set) and their widened entry distances in `tnear`. Monotone in the box: a ray that hits a box also
 /// hits every box containing it (each bound enters one rounded fmsub, then min / max and a positive scaling).
@@ -130,6 +137,9 @@ inline std::uint32_t intersect_box(const float (&lo_s)[3], const float (&hi_s)[3
   }
   return mask;
 }
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC diagnostic pop
+#endif
 
 /// Box test of child `k` of `node` for all rays of the packet (intersect_box).
 template <int W, int P>
