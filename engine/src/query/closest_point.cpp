@@ -187,8 +187,9 @@ class SeedRing {
     if (w.block == nullptr) return;
     const TriangleBlock<W>& b = *w.block;
     const int j = w.lane;
-    for (int i = 0; i < W; ++i)
-      if (held_.prim[i] == b.prim[j]) return;  // held already
+    // Held already (one SIMD test; padding lanes hold invalid_prim, which no real lane has).
+    const simd::vint<W> prim(static_cast<std::int32_t>(b.prim[j]));
+    if (simd::movemask<W>(simd::as_fmask<W>(simd::load_int<W>(held_.prim) == prim)) != 0) return;
     const int i = next_;
     next_ = (next_ + 1) % W;
     held_.v0_x[i] = b.v0_x[j], held_.v0_y[i] = b.v0_y[j], held_.v0_z[i] = b.v0_z[j];
@@ -308,13 +309,14 @@ void BvhScene<W>::closest_points(std::span<const Vec3> points, std::span<Closest
     parallel_for(order.size(), 2048, [&](std::size_t begin, std::size_t end) {
       for (std::size_t k = begin; k < end; ++k) sorted[k] = points[order[k]];
     });
+    const float slack_scale = closest_slack_scale(arrays_.nodes[0]);  // the tree's part of the slack, once
     parallel_for(order.size(), 256, [&](std::size_t begin, std::size_t end) {
       SeedRing<W> recent;
       for (std::size_t k = begin; k < end; ++k) {
         const Vec3 p = sorted[k];
         LaneRef<W> winner;
         out[order[k]] =
-            closest_eager(arrays_, frames, p, max_dist, closest_slack(arrays_.nodes[0], p), recent.nearest(p), winner);
+            closest_eager(arrays_, frames, p, max_dist, closest_slack_at(slack_scale, p), recent.nearest(p), winner);
         recent.add(winner);
       }
     });

@@ -34,17 +34,27 @@ namespace mq::detail {
 /// distances are far larger. The absolute term 2^-60
 /// (~8.7e-19) keeps every squared bound a normal float: squared distances below ~1e-38 are subnormal and lose
 /// their relative precision, so distances under ~1e-19 are never culled and the reference decides them.
+/// closest_slack_scale(root) is the tree's part of m (the largest coordinate magnitude of the root's child boxes),
+/// the same for every query of a scene: closest_slack(root, p) == closest_slack_at(closest_slack_scale(root), p).
 template <int W>
-float closest_slack(const WideNode<W>& root, Vec3 p) {
+float closest_slack_scale(const WideNode<W>& root) {
   using V = simd::vfloat<W>;
   const auto valid = simd::as_fmask<W>(simd::load_int<W>(root.child) != simd::vint<W>(-1));
   const V lo = simd::max<W>(simd::max<W>(simd::abs<W>(simd::load<W>(root.lo_x)), simd::abs<W>(simd::load<W>(root.lo_y))),
                             simd::abs<W>(simd::load<W>(root.lo_z)));
   const V hi = simd::max<W>(simd::max<W>(simd::abs<W>(simd::load<W>(root.hi_x)), simd::abs<W>(simd::load<W>(root.hi_y))),
                             simd::abs<W>(simd::load<W>(root.hi_z)));
-  const float box = simd::reduce_max<W>(simd::select<W>(valid, simd::max<W>(lo, hi), V(0.0f)));
-  const float m = std::max({std::fabs(p.x), std::fabs(p.y), std::fabs(p.z), box});
+  return simd::reduce_max<W>(simd::select<W>(valid, simd::max<W>(lo, hi), V(0.0f)));
+}
+
+inline float closest_slack_at(float scale, Vec3 p) {
+  const float m = std::max({std::fabs(p.x), std::fabs(p.y), std::fabs(p.z), scale});
   return 1024.0f * FLT_EPSILON * m + 0x1p-60f;
+}
+
+template <int W>
+float closest_slack(const WideNode<W>& root, Vec3 p) {
+  return closest_slack_at(closest_slack_scale(root), p);
 }
 
 /// Starts loading the node or first leaf block of `ref` into cache (a hint; no effect on results).
