@@ -9,6 +9,7 @@
 // expression; uncertain lanes go to the scalar reference, like there. Hits are merged one by one with the same tie
 // rule (smaller t, then smaller prim id), and u, v are the same single divisions. This requires the rays to share
 // one axis permutation (kx, ky, kz), which coherent packets do; the others take the per-ray path.
+#include <cfloat>
 #include <cstdint>
 #include <utility>
 
@@ -138,13 +139,18 @@ std::uint32_t intersect_leaf_packet(const TriangleBlock<W>* blocks, std::uint32_
         const vf Wt = watertight_detail::edge<L>(x[1], y[1], x[0], y[0], certain);
         const std::uint32_t certain_bits = movemask<L>(certain);
         const std::uint32_t same_sign = lanes & certain_bits & ~watertight_detail::mixed_signs<L>(U, V, Wt);
-        const std::uint32_t redo = lanes & ~certain_bits;
+        std::uint32_t redo = lanes & ~certain_bits;
         if ((same_sign | redo) == 0) continue;  // the common case: every ray passes beside
         const vf det = U + V + Wt;
         const vf T = tr.sz[c] * (U * z[0] + V * z[1] + Wt * z[2]);
         const vf t = T / det;
         const vf tf = load<L>(tfar + c * L);
-        std::uint32_t hit = same_sign & movemask<L>((det != zero) & (t >= tr.tmin[c]) & (t <= tf));
+        // As intersect_block: lanes whose T or det overflows float go to the reference; a t not finite is no hit.
+        const std::uint32_t overflow =
+            same_sign & ~movemask<L>((abs<L>(T) < vf(FLT_MAX)) & (abs<L>(det) < vf(FLT_MAX)));
+        redo |= overflow;
+        std::uint32_t hit = (same_sign & ~overflow) &
+                            movemask<L>((det != zero) & (t >= tr.tmin[c]) & (t <= tf) & (abs<L>(t) < vf(inf)));
         alignas(64) float ts[L], us[L], vs[L], ds[L];
         store<L>(ts, t), store<L>(us, V), store<L>(vs, Wt), store<L>(ds, det);
         for (std::uint32_t r = redo; r; r = clear_first(r)) {  // rare: decided by the scalar reference

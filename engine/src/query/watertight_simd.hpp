@@ -157,7 +157,13 @@ template <int W, bool AnyHit = false, bool Careful = true>
   const vf det = U + V + Wt;
   const vf T = r.sz * (U * az + V * bz + Wt * cz);
   const vf t = T / det;
-  out.mask = same_sign & movemask<W>((det != zero) & (t >= r.tmin) & (t <= vf(tmax)));
+  // As the reference: a lane whose T or det overflows float is decided in double (redone below), and a t that is
+  // not finite is no hit (T / det can overflow though both are finite).
+  const std::uint32_t overflow =
+      same_sign & ~movemask<W>((abs<W>(T) < vf(FLT_MAX)) & (abs<W>(det) < vf(FLT_MAX)));
+  redo |= overflow;
+  out.mask = (same_sign & ~overflow) &
+             movemask<W>((det != zero) & (t >= r.tmin) & (t <= vf(tmax)) & (abs<W>(t) < vf(inf)));
   if constexpr (AnyHit) {
     if (out.mask) return out;
   } else {
