@@ -407,34 +407,40 @@ TEST_CASE_TEMPLATE("ray kernels: huge direction components (denormal 1/d), also 
 
 TEST_CASE_TEMPLATE("ray kernels: hits near t = FLT_MAX (the watertight T overflows float), also in packets", T,
                    Width<4>, Width<8>) {
-  // Directions of ~1e-30 towards triangles ~3e8 away: t ~ 3e38 is finite, but the float T = sz * (...) of the
-  // watertight test overflows, so the reference decides in double; every kernel must do the same (until this test
-  // the SIMD lanes took t = +inf for a hit at tmax = +inf and reported the wrong triangle). Rays in 4 x 4 tiles
-  // with one octant, so the coherent packet traversal runs too.
-  std::mt19937 rng(11);
-  std::uniform_real_distribution<float> u(0.0f, 1.0f);
+  // Directions of ~1e-30 towards triangles ~3e8 away along (1, 1, 1): t ~ 3e38 is finite, but the float
+  // T = sz * (...) of the watertight test overflows, so the reference decides in double; every kernel must do the
+  // same (the SIMD lanes once took t = +inf for a hit at tmax = +inf and reported the wrong triangle). Rays in
+  // 4 x 4 tiles with one octant, so the coherent packet traversal runs too. Triangles beyond 3.4e8 from the
+  // origin also overflow the frustum's plane products (a NaN entry bound, which the traversal once dropped at a
+  // pop: a farther hit in a few packets).
   const Vec3 o0{9.0e6f, 9.0e6f, 9.0e6f};
-  std::vector<Vec3> corners;
-  for (int k = 0; k < 120; ++k) {
-    const float s = 3.0e8f + 0.39e8f * u(rng), jx = 4e6f * (u(rng) - 0.5f), jy = 4e6f * (u(rng) - 0.5f);
-    const Vec3 p{o0.x + s + jx, o0.y + s + jy, o0.z + s - jx - jy};
-    const float e = 3e6f;
-    corners.insert(corners.end(), {Vec3{p.x - e, p.y, p.z + e}, Vec3{p.x + e, p.y - e, p.z}, Vec3{p.x, p.y + e, p.z - e}});
-  }
-  const Scene scene = build_bvh<T::W>(Mesh::from_soup(corners));
-  std::vector<Ray> rays;
-  for (int tile = 0; tile < 24; ++tile) {
-    const float bx = 2e6f * (u(rng) - 0.5f), by = 2e6f * (u(rng) - 0.5f);
-    for (int i = 0; i < 16; ++i) {
-      const Vec3 o{o0.x + bx + 1e5f * float(i % 4), o0.y + by + 1e5f * float(i / 4), o0.z};
-      const Vec3 d{1e-30f * (1.0f + 0.01f * u(rng)), 1e-30f * (1.0f + 0.01f * u(rng)), 1e-30f};
-      rays.push_back({o, d, 0.0f, inf});
+  auto run = [&](unsigned seed, float s_lo, float s_span, int triangles, int tiles) {
+    std::mt19937 rng(seed);
+    std::uniform_real_distribution<float> u(0.0f, 1.0f);
+    std::vector<Vec3> corners;
+    for (int k = 0; k < triangles; ++k) {
+      const float s = s_lo + s_span * u(rng), jx = 4e6f * (u(rng) - 0.5f), jy = 4e6f * (u(rng) - 0.5f);
+      const Vec3 p{o0.x + s + jx, o0.y + s + jy, o0.z + s - jx - jy};
+      const float e = 3e6f;
+      corners.insert(corners.end(), {Vec3{p.x - e, p.y, p.z + e}, Vec3{p.x + e, p.y - e, p.z}, Vec3{p.x, p.y + e, p.z - e}});
     }
-  }
-  const std::vector<Hit> ref = check_all_kernels<T::W>(scene, rays);
-  std::size_t hits = 0;
-  for (const Hit& h : ref) hits += h.is_hit() && std::isfinite(h.t) ? 1 : 0;
-  CHECK(hits > rays.size() / 4);  // the case exercises real hits at t ~ 3e38, not only misses
+    const Scene scene = build_bvh<T::W>(Mesh::from_soup(corners));
+    std::vector<Ray> rays;
+    for (int tile = 0; tile < tiles; ++tile) {
+      const float bx = 2e6f * (u(rng) - 0.5f), by = 2e6f * (u(rng) - 0.5f);
+      for (int i = 0; i < 16; ++i) {
+        const Vec3 o{o0.x + bx + 1e5f * float(i % 4), o0.y + by + 1e5f * float(i / 4), o0.z};
+        const Vec3 d{1e-30f * (1.0f + 0.01f * u(rng)), 1e-30f * (1.0f + 0.01f * u(rng)), 1e-30f};
+        rays.push_back({o, d, 0.0f, inf});
+      }
+    }
+    const std::vector<Hit> ref = check_all_kernels<T::W>(scene, rays);
+    std::size_t hits = 0;
+    for (const Hit& h : ref) hits += h.is_hit() && std::isfinite(h.t) ? 1 : 0;
+    CHECK(hits > rays.size() / 4);  // real hits at t ~ 3e38, not only misses
+  };
+  run(11, 3.0e8f, 0.39e8f, 120, 24);
+  for (unsigned seed = 0; seed < 12; ++seed) run(100 + seed, 3.32e8f, 0.07e8f, 30, 64);
 }
 
 TEST_CASE_TEMPLATE("ray kernels: tiny scenes and coincident triangles", T, Width<4>, Width<8>) {

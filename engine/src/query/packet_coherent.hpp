@@ -89,8 +89,10 @@ bool trace_coherent(const BvhArrays<W>& bvh, std::span<const Ray> rays, PacketRa
     }
   };
   refresh_tfar_max();
-  // The rays of `mask` whose upper bound reaches t.
+  // The rays of `mask` whose upper bound reaches t. A NaN t (frustum_children: a plane product overflowed) bounds
+  // nothing: all of them.
   auto reaching = [&](float t, std::uint32_t mask) {
+    if (t != t) return mask & ~done;
     std::uint32_t m = 0;
     for (int c = 0; c < C; ++c) m |= movemask<L>(vl(t) <= pk.tfar[c]) << (c * L);
     return m & mask & ~done;
