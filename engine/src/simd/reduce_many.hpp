@@ -4,6 +4,13 @@
 // which reduces 19 vectors per packet).
 #include "simd/vfloat.hpp"
 
+// GCC 12 bug 105593 (see vfloat.hpp): the 16-lane shuffles and maxima inlined here trip -W(maybe-)uninitialized.
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+#pragma GCC diagnostic ignored "-Wuninitialized"
+#endif
+
 namespace mq::detail::simd {
 
 namespace reduce_detail {
@@ -59,3 +66,7 @@ inline void reduce_max_many(const vfloat<W>* v, float* out) {
 }
 
 }  // namespace mq::detail::simd
+
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC diagnostic pop
+#endif

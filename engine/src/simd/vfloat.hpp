@@ -364,24 +364,9 @@ inline vfloat<16> concat(const vfloat<8>& lo, const vfloat<8>& hi) {
 /// Reads 8 consecutive records of 8 floats (e.g. 8 mq::Ray, 32 bytes each; any alignment) and writes them
 /// transposed: out[j * out_stride + i] = in[i * 8 + j]. `out` rows must be 32-byte aligned.
 inline void transpose_8x8(const float* in, float* out, int out_stride) {
-  __m256 r[8];
-  for (int i = 0; i < 8; ++i) r[i] = _mm256_loadu_ps(in + 8 * i);
-  __m256 t[8];
-  for (int i = 0; i < 8; i += 2) {
-    t[i] = _mm256_unpacklo_ps(r[i], r[i + 1]);
-    t[i + 1] = _mm256_unpackhi_ps(r[i], r[i + 1]);
-  }
-  __m256 u[8];
-  for (int i = 0; i < 8; i += 4) {
-    u[i] = _mm256_shuffle_ps(t[i], t[i + 2], _MM_SHUFFLE(1, 0, 1, 0));
-    u[i + 1] = _mm256_shuffle_ps(t[i], t[i + 2], _MM_SHUFFLE(3, 2, 3, 2));
-    u[i + 2] = _mm256_shuffle_ps(t[i + 1], t[i + 3], _MM_SHUFFLE(1, 0, 1, 0));
-    u[i + 3] = _mm256_shuffle_ps(t[i + 1], t[i + 3], _MM_SHUFFLE(3, 2, 3, 2));
-  }
-  for (int j = 0; j < 4; ++j) {
-    _mm256_store_ps(out + j * out_stride, _mm256_permute2f128_ps(u[j], u[j + 4], 0x20));
-    _mm256_store_ps(out + (j + 4) * out_stride, _mm256_permute2f128_ps(u[j], u[j + 4], 0x31));
-  }
+  vfloat<8> rows[8];
+  transpose_8x8(in, rows);
+  for (int j = 0; j < 8; ++j) _mm256_store_ps(out + j * out_stride, rows[j]);
 }
 
 // ---- horizontal reductions ----
