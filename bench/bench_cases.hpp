@@ -23,5 +23,8 @@ void register_closest_cases(const SceneCases& s);
 void register_collide_cases(const SceneCases& s);
 void register_load_cases(const SceneCases& s);
 void register_hostile_cases(const SceneCases& s);  // NaN/inf rays against normal rays (cases_hostile.cpp)
+/// The machine's own N-threads-vs-1 ceilings (cases_machine.cpp), once per run; their case names, for run_rounds.
+void register_machine_cases();
+std::vector<std::string> machine_case_names();
 
 }  // namespace mqb

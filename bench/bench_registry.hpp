@@ -54,6 +54,11 @@ class RatioReporter : public benchmark::ConsoleReporter {
   /// The cases of the ratio rows with a target that ran without error and take at most `max_seconds` per
   /// iteration, each once, in the order of the rows.
   std::vector<std::string> target_cases(double max_seconds) const;
+  /// True when case `name` ran without error in an earlier pass.
+  bool ran(const std::string& name) const {
+    const Result* r = find(name);
+    return r != nullptr && r->ok;
+  }
   /// The ratio table, the validation table, every case's time and counters, and the skipped cases, as Markdown.
   void write_summary(std::ostream& out) const;
   /// Tab-separated label, speedup, target, met (1/0) rows for the plot.

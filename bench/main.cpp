@@ -80,6 +80,7 @@ void register_all(const std::string& scene_list) {
     }
     register_collide_cases({sc});
   }
+  register_machine_cases();
 }
 
 /// Touches `bytes` of fresh anonymous memory once (huge pages where offered) and returns it. On the project's VM
@@ -184,7 +185,13 @@ int main(int argc, char** argv) {
     reporter.tee_json(json);
   }
   benchmark::RunSpecifiedBenchmarks(&reporter);
-  if (rounds > 0 && !config().quick) run_rounds(reporter, reporter.target_cases(2.0), rounds);
+  if (rounds > 0 && !config().quick) {
+    // The target rows' cases, and the machine's ceilings that the "threads vs 1" rows are read against.
+    std::vector<std::string> names = reporter.target_cases(2.0);
+    for (const std::string& n : machine_case_names())
+      if (reporter.ran(n)) names.push_back(n);
+    run_rounds(reporter, names, rounds);
+  }
   reporter.finish_json();
   std::ostringstream summary;
   reporter.write_summary(summary);
