@@ -137,7 +137,11 @@ void traverse_nearest(std::span<const WideNode<W>> nodes, std::span<const Triang
       // The oriented boxes keep out the neighbours whose axis-aligned boxes reach into the ball around a surface
       // (query/closest_frames.hpp; bvh8 batch, callgrind instructions: armadillo -14%, sphere20k -31%).
       if (frames != nullptr) d2v = simd::max<W>(d2v, point_frames_distance2<W>(frames[ChildRef::node_index(ref)], p));
-      const auto hit = simd::as_fmask<W>(simd::load_int<W>(node.child) != simd::vint<W>(-1)) & !(d2v > V(bound2));
+      // Kept: within the bound, or NaN. Spelled as one compare or a NaN test (not the negation of d2v > bound2, a
+      // longer chain of mask operations in xsimd's AVX2 batch_bool), since the next node's address waits on it.
+      const V b2(bound2);
+      const auto hit = simd::as_fmask<W>(simd::load_int<W>(node.child) != simd::vint<W>(-1)) &
+                       ((d2v <= b2) | (d2v != d2v));
       const std::uint32_t bits = simd::movemask<W>(hit);
       if (bits != 0) {
         // Store every child at its near-to-far slot (culled ones in the scratch slot), with no data-dependent

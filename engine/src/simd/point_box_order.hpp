@@ -48,11 +48,28 @@ inline void near_far_slots(const simd::vfloat<W>& d2, const simd::vmask<W>& hit,
   simd::select<W>(ihit, VI(n - 1) - rank, VI(W)).store_aligned(slot);
 }
 
+/// The smallest of W non-negative int32 keys, reduced with integer minima: the next node's address waits on this
+/// reduction, and an integer minimum has a latency of 1 cycle against 4 for a float one.
+template <int W>
+inline std::int32_t reduce_min_keys(const simd::vint<W>& key) {
+  if constexpr (W == 4) {
+    __m128i a = key;
+    a = _mm_min_epi32(a, _mm_shuffle_epi32(a, _MM_SHUFFLE(1, 0, 3, 2)));
+    a = _mm_min_epi32(a, _mm_shuffle_epi32(a, _MM_SHUFFLE(2, 3, 0, 1)));
+    return _mm_cvtsi128_si32(a);
+  } else if constexpr (W == 8) {
+    const __m256i a = key;
+    return reduce_min_keys<4>(simd::vint<4>(_mm_min_epi32(_mm256_castsi256_si128(a), _mm256_extracti128_si256(a, 1))));
+  } else {
+    // The hit lanes' keys are finite non-negative floats and order as their bits.
+    return std::bit_cast<std::int32_t>(simd::reduce_min<W>(simd::as_float<W>(key)));
+  }
+}
+
 /// The lane that near_far_slots puts nearest (slot n - 1), for the same d2 and hit (at least one hit lane).
 template <int W>
 inline int nearest_lane(const simd::vfloat<W>& d2, const simd::vmask<W>& hit) {
-  // The smallest key, as floats: the hit lanes' keys are finite non-negative floats and order as their bits.
-  return int(std::bit_cast<std::uint32_t>(simd::reduce_min<W>(simd::as_float<W>(order_keys<W>(d2, hit)))) & 0xFu);
+  return int(reduce_min_keys<W>(order_keys<W>(d2, hit)) & 0xF);
 }
 
 }  // namespace mq::detail
