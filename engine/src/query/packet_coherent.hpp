@@ -4,7 +4,8 @@
 // (kernels/bvh/bvh_intersector_hybrid.cpp).
 //
 // - Per node, one W-wide frustum test (packet_frustum.hpp) picks the children some ray may enter and gives each a
-//   lower bound of every ray's entry distance; only those children get the per-ray box test (intersect_child).
+//   lower bound of every ray's entry distance; only those children get the per-ray box test (intersect_child_octant:
+//   the single-ray kernel's own fast-form node test, lane by lane, with the planes the shared octant picks).
 // - A child hit by some ray is pushed with that scalar bound and the rays that hit it (a 12-byte entry, instead of
 //   P per-ray distances), sorted far to near by the bound. A popped entry keeps the rays whose current upper bound
 //   reaches its bound: for a dropped ray every hit in the subtree lies strictly beyond its closest hit so far,
@@ -111,6 +112,9 @@ bool trace_coherent(const BvhArrays<W>& bvh, std::span<const Ray> rays, PacketRa
     refresh_tfar_max();
   };
 
+  PacketOctantRays<P> octant;  // the box test's constants: the frustum says the rays share one octant
+  make_packet_octant_rays<W, P>(pk, frustum.near_off, frustum.far_off, octant);
+
   CoherentEntry stack[stack_capacity<W>];
   int sp = 0;
   std::uint32_t cur = ChildRef::make_inner(0), active = packet;
@@ -140,8 +144,7 @@ bool trace_coherent(const BvhArrays<W>& bvh, std::span<const Ray> rays, PacketRa
       for (std::uint32_t cm = candidates; cm; cm = clear_first(cm)) {
         const int k = first_bit(cm);
         if (ChildRef::is_empty(node.child[k])) continue;
-        alignas(64) float tnear[P];
-        const std::uint32_t m = intersect_child<W, P>(node, k, pk, tnear) & active & ~done;
+        const std::uint32_t m = intersect_child_octant<W, P>(node, k, pk, octant) & active & ~done;
         if (m != 0) stack[sp++] = {node.child[k], bound[k], m};
       }
       const int hit_children = sp - first_entry;

@@ -141,6 +141,68 @@ inline std::uint32_t intersect_box(const float (&lo_s)[3], const float (&hi_s)[3
 #pragma GCC diagnostic pop
 #endif
 
+/// The single-ray fast form's box constants (ray_node_test.hpp: make_node_ray's rdir_near, rdir_far, c_near,
+/// c_far) of a packet whose rays all point into one octant, SoA. With the near and far planes of each axis the
+/// same for every ray, each slab is one FMA against the plane the octant picks, with no min / max of the two
+/// planes and no widening multiply: lane by lane the single-ray kernel's own node test (same constants, same
+/// operations), so it is conservative for the same reasons.
+template <int P>
+struct PacketOctantRays {
+  static constexpr int L = PacketRays<P>::L;
+  static constexpr int C = PacketRays<P>::C;
+  using vf = simd::vfloat<L>;
+  vf rdir_near[3][C], rdir_far[3][C], c_near[3][C], c_far[3][C];
+  int near_off[3], far_off[3];  ///< float offsets of the near / far plane arrays inside a WideNode
+};
+
+/// Fills `o` from the packet `pk` whose rays (those of interest) share the octant given by the plane offsets
+/// (PacketFrustum::near_off / far_off of width W).
+template <int W, int P>
+inline void make_packet_octant_rays(const PacketRays<P>& pk, const int (&near_off)[3], const int (&far_off)[3],
+                                    PacketOctantRays<P>& o) {
+  using vf = typename PacketOctantRays<P>::vf;
+  const vf lo_scale(1.0f - node_widen), hi_scale(1.0f + node_widen);
+  for (int a = 0; a < 3; ++a) {
+    const bool neg = near_off[a] != a * W;  // a negative direction enters through hi
+    o.near_off[a] = near_off[a];
+    o.far_off[a] = far_off[a];
+    for (int c = 0; c < PacketRays<P>::C; ++c) {
+      // setup's c_lo / c_hi pair org * rdir -+ pad with the lo / hi plane; near takes + pad, far - pad.
+      const vf cn = neg ? pk.c_hi[a][c] : pk.c_lo[a][c], cf = neg ? pk.c_lo[a][c] : pk.c_hi[a][c];
+      o.c_near[a][c] = cn * lo_scale;
+      o.c_far[a][c] = cf * hi_scale;
+      o.rdir_near[a][c] = pk.rdir[a][c] * lo_scale;
+      o.rdir_far[a][c] = pk.rdir[a][c] * hi_scale;
+    }
+  }
+}
+
+/// Box test of child `k` of `node` for all rays of a one-octant packet `pk` with constants `o`: the rays whose
+/// single-ray fast-form node test (intersect_node<W, false>) hits the child within [tmin, tfar], before masking by
+/// the active set. Empty children never hit.
+template <int W, int P>
+inline std::uint32_t intersect_child_octant(const WideNode<W>& node, int k, const PacketRays<P>& pk,
+                                            const PacketOctantRays<P>& o) {
+  using namespace simd;
+  constexpr int L = PacketRays<P>::L;
+  using vf = vfloat<L>;
+  const float* base = node.lo_x + k;
+  const vf pn[3] = {vf(base[o.near_off[0]]), vf(base[o.near_off[1]]), vf(base[o.near_off[2]])};
+  const vf pf[3] = {vf(base[o.far_off[0]]), vf(base[o.far_off[1]]), vf(base[o.far_off[2]])};
+  std::uint32_t mask = 0;
+  for (int c = 0; c < PacketRays<P>::C; ++c) {
+    vf tn[3], tf[3];
+    for (int a = 0; a < 3; ++a) {
+      tn[a] = fmsub<L>(pn[a], o.rdir_near[a][c], o.c_near[a][c]);
+      tf[a] = fmsub<L>(pf[a], o.rdir_far[a][c], o.c_far[a][c]);
+    }
+    const vf t0 = max<L>(max<L>(tn[0], tn[1]), max<L>(tn[2], pk.tmin[c]));
+    const vf t1 = min<L>(min<L>(tf[0], tf[1]), min<L>(tf[2], pk.tfar[c]));
+    mask |= movemask<L>(t0 <= t1) << (c * L);
+  }
+  return mask;
+}
+
 /// Box test of child `k` of `node` for all rays of the packet (intersect_box).
 template <int W, int P>
 inline std::uint32_t intersect_child(const WideNode<W>& node, int k, const PacketRays<P>& pk, float* tnear) {
