@@ -9,6 +9,7 @@
 // expression; uncertain lanes go to the scalar reference, like there. Hits are merged one by one with the same tie
 // rule (smaller t, then smaller prim id), and u, v are the same single divisions. This requires the rays to share
 // one axis permutation (kx, ky, kz), which coherent packets do; the others take the per-ray path.
+#include <bit>
 #include <cfloat>
 #include <cstdint>
 #include <utility>
@@ -99,6 +100,16 @@ std::uint32_t intersect_leaf_packet(const TriangleBlock<W>* blocks, std::uint32_
   using vw = vfloat<W>;
   const vf zero(0.0f);
   std::uint32_t changed = 0;
+  // The bounds in registers: a vector load of lanes just stored one by one would wait on store forwarding.
+  vf tfv[C];
+  for (int c = 0; c < C; ++c) tfv[c] = load<L>(tfar + c * L);
+  // Closest hit: the winners of this leaf so far, per lane (`won`, bit i = ray i): t is tfv, the prim id's bits,
+  // and the unnormalized barycentrics with their divisor (u = bu / bd, v = bv / bd, the reference's divisions,
+  // done once per leaf; bd = 1 and bu, bv = u, v for a lane the scalar reference decided). Written to hits at the
+  // end, so a triangle's hits merge with a few blends and no loop over lanes.
+  vf bprim[C], bu[C], bv[C], bd[C];
+  for (int c = 0; c < C; ++c) bprim[c] = bu[c] = bv[c] = bd[c] = zero;
+  std::uint32_t won = 0;
   for (std::uint32_t b = first; b < first + count && rays; ++b) {
     const TriangleBlock<W>& block = blocks[b];
     const float* v0 = block.v0_x;  // v1 = v0 + 3W, v2 = v0 + 6W; axis a of vertex k at v0 + (3k + a) * W
@@ -118,6 +129,7 @@ std::uint32_t intersect_leaf_packet(const TriangleBlock<W>* blocks, std::uint32_
       const std::uint32_t prim = block.prim[j];
       if (prim == invalid_prim) continue;
       auto coord = [&](int vertex, int axis) { return vf(v0[(3 * vertex + axis) * W + j]); };
+      const vf vprim(std::bit_cast<float>(prim));  // the id's bits, only moved by blends
       const vf p[3][3] = {{coord(0, tr.kx), coord(0, tr.ky), coord(0, tr.kz)},
                           {coord(1, tr.kx), coord(1, tr.ky), coord(1, tr.kz)},
                           {coord(2, tr.kx), coord(2, tr.ky), coord(2, tr.kz)}};
@@ -144,46 +156,89 @@ std::uint32_t intersect_leaf_packet(const TriangleBlock<W>* blocks, std::uint32_
         const vf det = U + V + Wt;
         const vf T = tr.sz[c] * (U * z[0] + V * z[1] + Wt * z[2]);
         const vf t = T / det;
-        const vf tf = load<L>(tfar + c * L);
+        const vf tf = tfv[c];
         // As intersect_block: lanes whose T or det overflows float go to the reference; a t not finite is no hit.
         const std::uint32_t overflow =
             same_sign & ~movemask<L>((abs<L>(T) < vf(FLT_MAX)) & (abs<L>(det) < vf(FLT_MAX)));
         redo |= overflow;
         std::uint32_t hit = (same_sign & ~overflow) &
                             movemask<L>((det != zero) & (t >= tr.tmin[c]) & (t <= tf) & (abs<L>(t) < vf(inf)));
-        alignas(64) float ts[L], us[L], vs[L], ds[L];
-        store<L>(ts, t), store<L>(us, V), store<L>(vs, Wt), store<L>(ds, det);
-        for (std::uint32_t r = redo; r; r = clear_first(r)) {  // rare: decided by the scalar reference
-          const int l = first_bit(r);
-          const int i = c * L + l;
+        // Lanes within rounding of an edge, or whose T or det overflows: decided by the scalar reference (rare).
+        alignas(64) float rt[L], ru[L], rv[L];
+        std::uint32_t ref_hit = 0;
+        if (redo != 0) {
+          alignas(64) float tfs[L];
+          store<L>(tfs, tf);
           const Vec3 a{block.v0_x[j], block.v0_y[j], block.v0_z[j]};
           const Vec3 bb{block.v1_x[j], block.v1_y[j], block.v1_z[j]};
           const Vec3 cc{block.v2_x[j], block.v2_y[j], block.v2_z[j]};
-          TriangleHitT h;
-          if (intersect_watertight(tri_of(i), a, bb, cc, tfar[i], h)) {
-            hit |= 1u << l;
-            ts[l] = h.t, us[l] = h.u, vs[l] = h.v, ds[l] = 1.0f;
+          for (std::uint32_t r = redo; r; r = clear_first(r)) {
+            const int l = first_bit(r);
+            TriangleHitT h;
+            if (intersect_watertight(tri_of(c * L + l), a, bb, cc, tfs[l], h)) {
+              ref_hit |= 1u << l;
+              rt[l] = h.t, ru[l] = h.u, rv[l] = h.v;
+            }
           }
         }
-        for (; hit; hit = clear_first(hit)) {
-          const int l = first_bit(hit);
-          const int i = c * L + l;
-          Hit& best = hits[i];
-          if constexpr (AnyHit) {
-            best.prim = prim;
+        if constexpr (AnyHit) {
+          for (std::uint32_t m = hit | ref_hit; m; m = clear_first(m)) {
+            const int i = c * L + first_bit(m);
+            hits[i].prim = prim;
             rays &= ~(1u << i);
             changed |= 1u << i;
-          } else if (ts[l] < best.t || (ts[l] == best.t && prim < best.prim)) {
-            best.t = ts[l];
-            best.prim = prim;
-            best.u = us[l] / ds[l];
-            best.v = vs[l] / ds[l];
-            tfar[i] = best.t;
-            changed |= 1u << i;
+          }
+        } else {
+          // A lane nearer than its bound is nearer than its best hit so far (the bound is that hit's t, or tmax
+          // with no hit yet, when the best t is inf): it wins outright.
+          const std::uint32_t closer = hit & movemask<L>(t < tf);
+          const vmask<L> m = mask_from_bits<L>(closer);
+          tfv[c] = select<L>(m, t, tfv[c]);
+          bprim[c] = select<L>(m, vprim, bprim[c]);
+          bu[c] = select<L>(m, V, bu[c]);
+          bv[c] = select<L>(m, Wt, bv[c]);
+          bd[c] = select<L>(m, det, bd[c]);
+          won |= closer << (c * L);
+          // Hits at the bound (ties) and the reference's: the tie rule (smaller t, then smaller prim), ray by ray.
+          if (const std::uint32_t rest = (hit & ~closer) | ref_hit; rest != 0) {
+            alignas(64) float ct[L], cu[L], cv[L], cd[L], wt[L], wp[L], wu[L], wv[L], wd[L];
+            store<L>(ct, t), store<L>(cu, V), store<L>(cv, Wt), store<L>(cd, det);
+            store<L>(wt, tfv[c]), store<L>(wp, bprim[c]), store<L>(wu, bu[c]), store<L>(wv, bv[c]);
+            store<L>(wd, bd[c]);
+            for (std::uint32_t r = rest; r; r = clear_first(r)) {
+              const int l = first_bit(r);
+              const int i = c * L + l;
+              const bool ref = (ref_hit >> l) & 1u;
+              const float tl = ref ? rt[l] : ct[l];
+              const bool has = (won >> i) & 1u;  // the best so far is this leaf's, else hits[i]
+              const float best_t = has ? wt[l] : hits[i].t;
+              const std::uint32_t best_prim = has ? std::bit_cast<std::uint32_t>(wp[l]) : hits[i].prim;
+              if (tl < best_t || (tl == best_t && prim < best_prim)) {
+                wt[l] = tl, wp[l] = std::bit_cast<float>(prim);
+                wu[l] = ref ? ru[l] : cu[l], wv[l] = ref ? rv[l] : cv[l], wd[l] = ref ? 1.0f : cd[l];
+                won |= 1u << i;
+              }
+            }
+            tfv[c] = load<L>(wt), bprim[c] = load<L>(wp), bu[c] = load<L>(wu), bv[c] = load<L>(wv);
+            bd[c] = load<L>(wd);
           }
         }
       }
     }
+  }
+  for (int c = 0; c < C; ++c) store<L>(tfar + c * L, tfv[c]);
+  if constexpr (!AnyHit) {
+    for (int c = 0; c < C; ++c) {
+      const std::uint32_t lanes = (won >> (c * L)) & (L == 32 ? ~0u : (1u << L) - 1u);
+      if (lanes == 0) continue;
+      alignas(64) float wt[L], wp[L], wu[L], wv[L];
+      store<L>(wt, tfv[c]), store<L>(wp, bprim[c]), store<L>(wu, bu[c] / bd[c]), store<L>(wv, bv[c] / bd[c]);
+      for (std::uint32_t r = lanes; r; r = clear_first(r)) {
+        const int l = first_bit(r);
+        hits[c * L + l] = Hit{wt[l], std::bit_cast<std::uint32_t>(wp[l]), wu[l], wv[l]};
+      }
+    }
+    changed = won;
   }
   return changed;
 }
