@@ -152,7 +152,10 @@ std::uint32_t intersect_leaf_packet(const TriangleBlock<W>* blocks, std::uint32_
         const std::uint32_t certain_bits = movemask<L>(certain);
         const std::uint32_t same_sign = lanes & certain_bits & ~watertight_detail::mixed_signs<L>(U, V, Wt);
         std::uint32_t redo = lanes & ~certain_bits;
-        if ((same_sign | redo) == 0) continue;  // the common case: every ray passes beside
+        // Any hit: most triangles are missed by every ray, so skip the rest. Closest hit: no branch here -- whether
+        // some ray hits this triangle is close to a coin toss in a camera tile (a third of the triangles tested), and
+        // the blends below cost less than the mispredictions (-3..-6% packet16 camera time).
+        if (AnyHit && (same_sign | redo) == 0) continue;
         const vf det = U + V + Wt;
         const vf T = tr.sz[c] * (U * z[0] + V * z[1] + Wt * z[2]);
         const vf t = T / det;
