@@ -80,9 +80,9 @@ void make_packet_triangle_rays(const Packet& pk, std::uint32_t candidates, Packe
 
 /// Intersects the rays in `rays` (a subset of tr.rays) with the triangles of blocks [first, first + count),
 /// merging into hits[i] by the tie rule; tri_of(i) gives ray i's scalar setup (WatertightRay, for the rare
-/// uncertain lanes); `tfar[i]` is ray i's current upper t bound (its tmax, or its closest hit
-/// so far) and shrinks with new closest hits. AnyHit: a ray stops at its first hit (hits[i].prim set). Returns the
-/// rays whose hit changed.
+/// uncertain lanes); `tfar[i]` is ray i's current upper t bound (its tmax with no hit yet, else its closest hit's
+/// t: the closest-hit merge relies on hits[i].t >= tfar[i]) and shrinks with new closest hits. AnyHit: a ray stops
+/// at its first hit (hits[i].prim set). Returns the rays whose hit changed.
 ///
 /// `frustum` (optional: made for a superset of `rays` and usable) with `tfar_max` (>= every tfar[i]) first culls
 /// the triangles whose bounding box no ray can enter, W at a time: a ray whose watertight test hits a triangle
