@@ -1,5 +1,6 @@
 #include "build/wide_builder.hpp"
 
+#include <algorithm>
 #include <cstddef>
 #include <cstring>
 #include <memory>
@@ -27,11 +28,20 @@ WideNode<W> empty_node() {
   return n;
 }
 
-/// Room for the nodes and leaves of a subtree over n references (a guess; the vectors still grow if needed).
+/// Room for the nodes and leaves of a tree over n references (a guess; the vectors still grow if needed).
 template <int W>
 void reserve_for(LocalTree<W>& t, std::size_t n) {
   t.nodes.reserve(n / (W == 4 ? 8 : 16) + 4);
   t.leaves.reserve(n / 4 + 4);
+}
+
+/// Room for what a parallel task's own LocalTree holds: its root node and the subtrees of its children below
+/// parallel_task_threshold, never those of its big children (each builds into a LocalTree of its own). Sized for
+/// W such children: reserving for the task's whole range instead gave every task over ~128K references a
+/// huge-page-backed reservation of which it touched one 2 MiB page (zeroed by the kernel) for a few nodes.
+template <int W>
+void reserve_for_task(LocalTree<W>& t, std::size_t n) {
+  reserve_for(t, std::min<std::size_t>(n, W * parallel_task_threshold));
 }
 
 template <int W>
@@ -122,7 +132,7 @@ class WideBuilder {
       std::unique_ptr<LocalTree<W>> sub[W];
       for (int j = 0; j < big_count; ++j) {
         sub[j] = std::make_unique<LocalTree<W>>();
-        reserve_for(*sub[j], kids[big[j]].size());
+        reserve_for_task(*sub[j], kids[big[j]].size());
       }
       parallel_for(std::size_t(big_count), 1, [&](std::size_t b, std::size_t e) {
         for (std::size_t j = b; j < e; ++j) {
