@@ -189,8 +189,9 @@ class WideBuilder {
   bool fill_;
 };
 
+/// Writes block b from its lanes' triangle ids (`prims`: W ids, invalid_prim in padding lanes, lane 0 valid).
 template <int W>
-void fill_block(TriangleBlock<W>& b, const Mesh& mesh, const PrimRef* refs, std::uint32_t count) {
+void fill_block(TriangleBlock<W>& b, const Mesh& mesh, const std::uint32_t* prims) {
   if constexpr (W == 8) {
     // The eight triangles' first eight corner coordinates (v0 xyz, v1 xyz, v2 xy) as records, transposed at once
     // into the block's first eight arrays (v0_x .. v2_y, consecutive); v2_z lane by lane. The same values as a
@@ -198,23 +199,22 @@ void fill_block(TriangleBlock<W>& b, const Mesh& mesh, const PrimRef* refs, std:
     static_assert(offsetof(TriangleBlock<8>, v2_y) == 7 * 8 * sizeof(float));
     alignas(32) float rec[8][8];
     for (std::uint32_t l = 0; l < 8; ++l) {
-      const Triangle t = mesh.triangle(refs[l < count ? l : 0].id());
+      const Triangle t = mesh.triangle(prims[l] != invalid_prim ? prims[l] : prims[0]);
       float* r = rec[l];
       r[0] = t.v0.x, r[1] = t.v0.y, r[2] = t.v0.z, r[3] = t.v1.x, r[4] = t.v1.y, r[5] = t.v1.z;
       r[6] = t.v2.x, r[7] = t.v2.y;
       b.v2_z[l] = t.v2.z;
-      b.prim[l] = l < count ? refs[l].id() : invalid_prim;
+      b.prim[l] = prims[l];
     }
     simd::transpose_8x8(rec[0], b.v0_x, 8);
   } else {
     for (std::uint32_t l = 0; l < W; ++l) {
       // Padding lanes repeat lane 0's (finite) vertices with an invalid id.
-      const std::uint32_t prim = l < count ? refs[l].id() : invalid_prim;
-      const Triangle t = mesh.triangle(refs[l < count ? l : 0].id());
+      const Triangle t = mesh.triangle(prims[l] != invalid_prim ? prims[l] : prims[0]);
       b.v0_x[l] = t.v0.x, b.v0_y[l] = t.v0.y, b.v0_z[l] = t.v0.z;
       b.v1_x[l] = t.v1.x, b.v1_y[l] = t.v1.y, b.v1_z[l] = t.v1.z;
       b.v2_x[l] = t.v2.x, b.v2_y[l] = t.v2.y, b.v2_z[l] = t.v2.z;
-      b.prim[l] = prim;
+      b.prim[l] = prims[l];
     }
   }
 }
@@ -277,35 +277,47 @@ WideBvh<W> build_wide_bvh(PrimRefs input, const Mesh& mesh, const SahParams& par
     leaf.node = block_count;  // from here on: the leaf's first block
     block_count += blocks;
   }
+  // The blocks' triangle ids, lane by lane (invalid_prim in padding lanes): then the references are freed before
+  // the blocks are allocated, so the blocks can take the references' just-released pages (no new memory for the
+  // kernel to find and clear) and the build's peak holds one of the two arrays, not both.
+  LargeVector<std::uint32_t> lane_prims(std::size_t(block_count) * W);
+  parallel_for(tree.leaves.size(), 1024, [&](std::size_t begin, std::size_t end) {
+    for (std::size_t i = begin; i < end; ++i) {
+      const LeafRecord& leaf = tree.leaves[i];
+      std::uint32_t* dst = lane_prims.data() + std::size_t(leaf.node) * W;
+      const std::uint32_t lanes = (leaf.count + W - 1) / W * W;
+      for (std::uint32_t k = 0; k < leaf.count; ++k) dst[k] = refs[leaf.first_ref + k].id();
+      for (std::uint32_t k = leaf.count; k < lanes; ++k) dst[k] = invalid_prim;
+    }
+  });
+  LargeVector<PrimRef>().swap(refs);
   out.blocks.resize(block_count);
-  // The fill gathers each leaf triangle's three indices and nine coordinates in leaf order, which is scattered
-  // over the mesh: software-pipelined prefetches (the indices two leaves ahead, the vertices one leaf ahead, once
+  // The fill gathers each leaf triangle's three indices and nine coordinates in block order, which is scattered
+  // over the mesh: software-pipelined prefetches (the indices two blocks ahead, the vertices one block ahead, once
   // its indices are in cache) overlap those misses instead of waiting on each index -> vertex chain in turn.
   const std::uint32_t* mesh_indices = mesh.indices().data();
   const Vec3* mesh_positions = mesh.positions().data();
-  auto prefetch_indices = [&](const LeafRecord& leaf) {
-    for (std::uint32_t k = 0; k < leaf.count; ++k)
-      __builtin_prefetch(mesh_indices + 3 * std::size_t(refs[leaf.first_ref + k].id()));
+  const std::uint32_t* prims = lane_prims.data();
+  auto prefetch_indices = [&](std::size_t block) {
+    for (std::size_t l = block * W; l < (block + 1) * W && prims[l] != invalid_prim; ++l)
+      __builtin_prefetch(mesh_indices + 3 * std::size_t(prims[l]));
   };
-  auto prefetch_vertices = [&](const LeafRecord& leaf) {
-    for (std::uint32_t k = 0; k < leaf.count; ++k) {
-      const std::uint32_t* tri = mesh_indices + 3 * std::size_t(refs[leaf.first_ref + k].id());
+  auto prefetch_vertices = [&](std::size_t block) {
+    for (std::size_t l = block * W; l < (block + 1) * W && prims[l] != invalid_prim; ++l) {
+      const std::uint32_t* tri = mesh_indices + 3 * std::size_t(prims[l]);
       __builtin_prefetch(mesh_positions + tri[0]);
       __builtin_prefetch(mesh_positions + tri[1]);
       __builtin_prefetch(mesh_positions + tri[2]);
     }
   };
-  parallel_for(tree.leaves.size(), 1024, [&](std::size_t begin, std::size_t end) {
-    if (begin < end) prefetch_indices(tree.leaves[begin]);
-    if (begin + 1 < end) prefetch_indices(tree.leaves[begin + 1]);
-    if (begin < end) prefetch_vertices(tree.leaves[begin]);
-    for (std::size_t i = begin; i < end; ++i) {
-      if (i + 2 < end) prefetch_indices(tree.leaves[i + 2]);
-      if (i + 1 < end) prefetch_vertices(tree.leaves[i + 1]);
-      const LeafRecord& leaf = tree.leaves[i];
-      for (std::uint32_t k = 0; k * W < leaf.count; ++k)
-        fill_block(out.blocks[leaf.node + k], mesh, refs.data() + leaf.first_ref + k * W,
-                   std::min<std::uint32_t>(W, leaf.count - k * W));
+  parallel_for(block_count, 1024, [&](std::size_t begin, std::size_t end) {
+    if (begin < end) prefetch_indices(begin);
+    if (begin + 1 < end) prefetch_indices(begin + 1);
+    if (begin < end) prefetch_vertices(begin);
+    for (std::size_t b = begin; b < end; ++b) {
+      if (b + 2 < end) prefetch_indices(b + 2);
+      if (b + 1 < end) prefetch_vertices(b + 1);
+      fill_block(out.blocks[b], mesh, prims + b * W);
     }
   });
   out.nodes = std::move(tree.nodes);
