@@ -277,9 +277,9 @@ WideBvh<W> build_wide_bvh(PrimRefs input, const Mesh& mesh, const SahParams& par
     leaf.node = block_count;  // from here on: the leaf's first block
     block_count += blocks;
   }
-  // The blocks' triangle ids, lane by lane (invalid_prim in padding lanes): then the references are freed before
-  // the blocks are allocated, so the blocks can take the references' just-released pages (no new memory for the
-  // kernel to find and clear) and the build's peak holds one of the two arrays, not both.
+  // The blocks' triangle ids, lane by lane (invalid_prim in padding lanes): then the references and the leaf
+  // records are freed before the blocks are allocated, so the blocks can take their just-released pages (no new
+  // memory for the kernel to find and clear) and the build's peak holds the references or the blocks, not both.
   LargeVector<std::uint32_t> lane_prims(std::size_t(block_count) * W);
   parallel_for(tree.leaves.size(), 1024, [&](std::size_t begin, std::size_t end) {
     for (std::size_t i = begin; i < end; ++i) {
@@ -291,6 +291,7 @@ WideBvh<W> build_wide_bvh(PrimRefs input, const Mesh& mesh, const SahParams& par
     }
   });
   LargeVector<PrimRef>().swap(refs);
+  LargeVector<LeafRecord>().swap(tree.leaves);  // numbered and gathered: the blocks may take its pages too
   out.blocks.resize(block_count);
   // The fill gathers each leaf triangle's three indices and nine coordinates in block order, which is scattered
   // over the mesh: software-pipelined prefetches (the indices two blocks ahead, the vertices one block ahead, once
