@@ -14,6 +14,7 @@
 #include <cstdint>
 
 #include "query/ray_single.hpp"
+#include "query/ray_single_setup.hpp"
 
 namespace mq::detail {
 
@@ -37,7 +38,7 @@ void trace_batch1(const BvhArrays<W>& bvh, const Ray* rays, std::size_t first, s
       slow(i);
       continue;
     }
-    LazyWatertightRay<W> tri(ray);
+    FastLazyWatertightRay<W> tri(ray);  // branch-free setup (the fast pass never reads its scalar form)
     int sp = 0;
     std::uint32_t cur = ChildRef::make_inner(0);
     float tfar = nr.tmax;

@@ -126,11 +126,12 @@ enum class TracePass {
 
 /// One step of a traversal pass: visits `cur` (a node: its children hit are pushed onto stack[0, sp) or descended
 /// into; a leaf: its blocks are intersected, merging hits into `best` and lowering `tfar`, the inclusive culling
-/// bound), then sets `cur` to the next entry to visit. Returns running, or how the pass ended. trace1_pass loops
+/// bound), then sets `cur` to the next entry to visit. Returns running, or how the pass ended. `tri`: the lazy
+/// watertight setup (LazyWatertightRay<W>, or FastLazyWatertightRay<W> for Careful = false). trace1_pass loops
 /// over it; the interleaved batch kernel (ray_interleaved.hpp) alternates the steps of several rays.
-template <int W, bool AnyHit, bool Robust, bool Careful>
+template <int W, bool AnyHit, bool Robust, bool Careful, class Tri>
 [[gnu::always_inline]] inline TracePass trace1_step(const WideNode<W>* nodes, const TriangleBlock<W>* blocks,
-                                                    const NodeRayV<W>& nr, LazyWatertightRay<W>& tri,
+                                                    const NodeRayV<W>& nr, Tri& tri,
                                                     StackEntry* stack, int& sp, std::uint32_t& cur,
                                                     float& tfar, Hit& best) {
   using namespace simd;
