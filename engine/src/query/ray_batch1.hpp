@@ -38,7 +38,17 @@ void trace_batch1(const BvhArrays<W>& bvh, const Ray* rays, std::size_t first, s
       slow(i);
       continue;
     }
-    FastLazyWatertightRay<W> tri(ray);  // branch-free setup (the fast pass never reads its scalar form)
+    // A ray that misses all the root's children is answered without the triangle setup (camera rays beside the
+    // mesh). The root is tested again by the first step: one more L1-resident node test, off the ray's dependency
+    // chain. (Peeling the first step as a second inlined trace1_step instead grew the library's ray_kernels.cpp
+    // enough that GCC stopped inlining intersect_node into this loop: a call per node.)
+    simd::vfloat<W> root_tnear;
+    if (intersect_node<W, false>(nodes[0], nr, nr.tmax, root_tnear) == 0) {
+      done(i, Hit{});
+      continue;
+    }
+    // The watertight setup now, branch-free (ray_single_setup.hpp): it overlaps the first node loads.
+    EagerWatertightRay<W> tri(ray);
     int sp = 0;
     std::uint32_t cur = ChildRef::make_inner(0);
     float tfar = nr.tmax;

@@ -127,7 +127,7 @@ enum class TracePass {
 /// One step of a traversal pass: visits `cur` (a node: its children hit are pushed onto stack[0, sp) or descended
 /// into; a leaf: its blocks are intersected, merging hits into `best` and lowering `tfar`, the inclusive culling
 /// bound), then sets `cur` to the next entry to visit. Returns running, or how the pass ended. `tri`: the lazy
-/// watertight setup (LazyWatertightRay<W>, or FastLazyWatertightRay<W> for Careful = false). trace1_pass loops
+/// watertight setup (LazyWatertightRay<W>, or EagerWatertightRay<W> for Careful = false). trace1_pass loops
 /// over it; the interleaved batch kernel (ray_interleaved.hpp) alternates the steps of several rays.
 template <int W, bool AnyHit, bool Robust, bool Careful, class Tri>
 [[gnu::always_inline]] inline TracePass trace1_step(const WideNode<W>* nodes, const TriangleBlock<W>* blocks,

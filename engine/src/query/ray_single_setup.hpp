@@ -9,6 +9,7 @@
 // The result is bitwise what WatertightRayV(make_valid_watertight_ray(r)) holds, except `s` (null): it serves
 // only the fast pass (intersect_block<W, AnyHit, false> never reads `s`; a ray meeting an uncertain lane is
 // answered again by the per-ray kernel, which makes the scalar setup).
+// The batch loop makes it at the start of each ray (EagerWatertightRay), not at the first leaf.
 #include <array>
 #include <bit>
 #include <cmath>
@@ -77,34 +78,20 @@ template <int W>
   return v;
 }
 
-/// The fast pass's watertight setup, made on first use (most rays of a typical batch reach no leaf) by
-/// make_fast_watertight_ray. For trace1_step with Careful = false only (`s` is null).
+/// The fast pass's watertight setup, made with the ray's box constants rather than lazily at its first leaf as
+/// LazyWatertightRay does: no branch at the first leaf, and the work (three divisions, table loads) overlaps the
+/// first node loads instead of delaying the first leaf test. Rays that reach no leaf pay it for nothing, which
+/// costs less than it saves (see ray_batch1.hpp). For trace1_step with Careful = false only (`s` is null).
 template <int W>
-class FastLazyWatertightRay {
+class EagerWatertightRay {
  public:
-  // v_'s vectors stay unset until get(); its offsets start at 0 only because GCC cannot see that get() sets them
-  // before any read (-Wmaybe-uninitialized; three register zeros per ray).
-  explicit FastLazyWatertightRay(const Ray& r) : ray_(&r) {
-    ::new (static_cast<void*>(&v_)) WatertightRayV<W>();
-    v_.off_x = v_.off_y = v_.off_z = 0;
-  }
-  FastLazyWatertightRay(const FastLazyWatertightRay&) = delete;
-  FastLazyWatertightRay& operator=(const FastLazyWatertightRay&) = delete;
-
-  /// Precondition: the ray is valid (ray_is_valid).
-  [[gnu::always_inline]] const WatertightRayV<W>& get() {
-    if (ray_) {
-      v_ = make_fast_watertight_ray<W>(*ray_);
-      ray_ = nullptr;
-    }
-    return v_;
-  }
+  explicit EagerWatertightRay(const Ray& r) : v_(make_fast_watertight_ray<W>(r)) {}
+  EagerWatertightRay(const EagerWatertightRay&) = delete;
+  EagerWatertightRay& operator=(const EagerWatertightRay&) = delete;
+  [[gnu::always_inline]] const WatertightRayV<W>& get() const { return v_; }
 
  private:
-  const Ray* ray_;
-  union {  // so that constructing from a Ray writes no vector
-    WatertightRayV<W> v_;
-  };
+  WatertightRayV<W> v_;
 };
 
 }  // namespace mq::detail
