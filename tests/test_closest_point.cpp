@@ -250,3 +250,30 @@ TEST_CASE_TEMPLATE("closest_point: a deep tree equals naive", T, Width<4>, Width
     check_same(out[i], naive.closest_point(pts[i]));
   }
 }
+
+TEST_CASE_TEMPLATE("closest_point: batch with many tied candidate blocks equals naive", T, Width<4>, Width<8>) {
+  // 200 triangles fanned around one hub corner (a shallow cone): a point above the hub is equally near all of them,
+  // so many leaf blocks hold candidates at once and are queued and decided several at a time by the seeded batch
+  // (closest_point.cpp); ties go to the smallest prim id. Points near the hub, on the rim and far away too.
+  std::vector<Vec3> corners;
+  constexpr int kFan = 200;
+  for (int k = 0; k < kFan; ++k) {
+    const float a0 = 6.2831853f * float(k) / kFan, a1 = 6.2831853f * float(k + 1) / kFan;
+    for (Vec3 c : {Vec3{0, 0, 0}, Vec3{std::cos(a0), std::sin(a0), -0.1f}, Vec3{std::cos(a1), std::sin(a1), -0.1f}})
+      corners.push_back(c);
+  }
+  const Mesh m = Mesh::from_soup(corners);
+  const Scene s = Scene::build(m, BuildOptions{.structure = Structure::bvh, .width = T::value, .max_leaf_size = 4});
+  const Scene naive = build_naive(m);
+  std::vector<Vec3> pts;
+  for (float z : {1e-6f, 0.01f, 0.5f, 3.0f, 100.0f}) pts.push_back({0, 0, z});
+  for (Vec3 p : test::random_points(21, 200, Aabb{{-0.05f, -0.05f, 0.0f}, {0.05f, 0.05f, 2.0f}}, 0.0f)) pts.push_back(p);
+  for (Vec3 p : test::random_points(22, 200, test::bounds(m), 1.5f)) pts.push_back(p);
+  std::vector<ClosestPoint> out(pts.size());
+  s.closest_points(pts, out, inf, QueryOptions{.threads = 1});
+  for (std::size_t i = 0; i < pts.size(); ++i) {
+    CAPTURE(i);
+    check_same(out[i], naive.closest_point(pts[i]));
+    check_same(s.closest_point(pts[i]), naive.closest_point(pts[i]));
+  }
+}

@@ -82,13 +82,6 @@ struct LaneRef {
   int lane = 0;
 };
 
-/// The reference's squared distance from pd to lane i of blk (a real lane).
-template <int W>
-double reference_distance2(const TriangleBlock<W>& blk, int i, const DVec3& pd) {
-  const Triangle t = lane_triangle(blk, i);
-  return closest_point_on_triangle_d(pd, DVec3(t.v0), DVec3(t.v1), DVec3(t.v2)).dist2;
-}
-
 /// The running answer: the best lane so far by the naive scene's rule (smallest reference squared distance, ties
 /// to the smaller prim id). Real lanes hold only usable triangles (the reference's precondition): the builder stores
 /// no other (build/prim_refs.cpp, is_buildable) and a tree file that does is rejected on load at either validation
@@ -110,9 +103,15 @@ struct Best {
     return false;
   }
 
-  /// The answer: the reference's closest point on the winning lane (computed once per query).
-  ClosestPoint result(const DVec3& pd, float max_dist) const {
+  /// The answer: the reference's closest point on the winning lane (computed once per query; not again when the
+  /// winner is `known`'s lane, whose reference result `known_r` is then reused: the same call on the same input).
+  ClosestPoint result(const DVec3& pd, float max_dist, LaneRef<W> known = {},
+                      const TrianglePointD* known_r = nullptr) const {
     if (at.block == nullptr) return ClosestPoint{};
+    if (known_r != nullptr && at.block == known.block && at.lane == known.lane) {
+      assert(known_r->dist2 == dist2);
+      return to_closest_point(*known_r, prim, max_dist);
+    }
     const Triangle t = lane_triangle(*at.block, at.lane);
     const TrianglePointD r = closest_point_on_triangle_d(pd, DVec3(t.v0), DVec3(t.v1), DVec3(t.v2));
     assert(r.dist2 == dist2);
@@ -140,12 +139,15 @@ ClosestPoint closest_eager(const BvhArrays<W>& a, const ClosestFrames<W>* frames
     bound = std::min(max_dist, float(std::sqrt(best.dist2))) + slack;
     bound2 = bound * bound;
   };
-  if (seed.block != nullptr && best.offer(*seed.block, seed.lane, reference_distance2(*seed.block, seed.lane, pd)))
-    tighten();
-  auto visit = [&](const TriangleBlock<W>& blk) {
-    alignas(64) float d2[W];
-    std::uint32_t bits = candidate_lanes(blk, p, bound2, d2);
-    if (bits == 0) return;
+  // The seed's whole reference result is kept: in a Morton-ordered batch the seed is often the winner, whose
+  // closest point then needs no second reference call.
+  TrianglePointD seed_r{};
+  if (seed.block != nullptr) {
+    const Triangle t = lane_triangle(*seed.block, seed.lane);
+    seed_r = closest_point_on_triangle_d(pd, DVec3(t.v0), DVec3(t.v1), DVec3(t.v2));
+    if (best.offer(*seed.block, seed.lane, seed_r.dist2)) tighten();
+  }
+  auto decide = [&](const TriangleBlock<W>& blk, std::uint32_t bits) {
     alignas(64) double e2[W];
     exact_lane_distance2<W>(blk, pd, bits, e2);
     // Only the lanes that beat the best as it stands are offered (one test for the block, rarely true: most
@@ -161,12 +163,41 @@ ClosestPoint closest_eager(const BvhArrays<W>& a, const ClosestFrames<W>* frames
     }
     tighten();
   };
-  if (seed.block == nullptr)
-    traverse_best_first<W>(a.nodes, a.blocks, frames_data(frames), p, bound2, visit);
-  else
-    traverse_nearest<W>(a.nodes, a.blocks, frames_data(frames), p, bound2, visit);
+  if (seed.block == nullptr) {
+    traverse_best_first<W>(a.nodes, a.blocks, frames_data(frames), p, bound2, [&](const TriangleBlock<W>& blk) {
+      alignas(64) float d2[W];
+      const std::uint32_t bits = candidate_lanes(blk, p, bound2, d2);
+      if (bits != 0) decide(blk, bits);
+    });
+  } else {
+    // Seeded (the batch): the blocks with candidates are queued without a branch on whether a block has any (a
+    // data-dependent branch that waited on the whole float filter) and decided two at a time, so the traversal
+    // runs on while the filter's verdict is still in flight; the bound then tightens up to one candidate block later, which can only
+    // let more lanes through (a superset of the visits: the same answer). Flushing at 2 queued blocks measured best
+    // (CPU time, bvh8 batch, armadillo, min of 40 calls x 15-20 alternating processes: 2 -2..-5%, 4 -2..-3%,
+    // 8 slower; flushing every k leaf visits instead, a branch that does not wait on the filter, measured the same).
+    constexpr int kPending = 2;
+    struct Pending {
+      const TriangleBlock<W>* blk;
+      std::uint32_t bits;
+    };
+    Pending pending[kPending];
+    int np = 0;
+    auto flush = [&] {
+      for (int k = 0; k < np; ++k) decide(*pending[k].blk, pending[k].bits);
+      np = 0;
+    };
+    traverse_nearest<W>(a.nodes, a.blocks, frames_data(frames), p, bound2, [&](const TriangleBlock<W>& blk) {
+      alignas(64) float d2[W];
+      const std::uint32_t bits = candidate_lanes(blk, p, bound2, d2);
+      pending[np] = {&blk, bits};
+      np += int(bits != 0);
+      if (np == kPending) flush();
+    });
+    flush();
+  }
   winner = best.at;
-  return best.result(pd, max_dist);
+  return best.result(pd, max_dist, seed, seed.block != nullptr ? &seed_r : nullptr);
 }
 
 /// The winning lanes of a batch's last W queries (in Morton order, distinct prims), copied into one block, so that

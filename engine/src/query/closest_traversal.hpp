@@ -57,13 +57,20 @@ float closest_slack(const WideNode<W>& root, Vec3 p) {
   return closest_slack_at(closest_slack_scale(root), p);
 }
 
-/// Starts loading the node or first leaf block of `ref` into cache (a hint; no effect on results).
+/// Starts loading the node or first leaf block of `ref` (not empty) into cache (a hint; no effect on results).
+/// Without a branch: both addresses are formed as integers and one picked, and as many lines as the larger of a
+/// node and a block are prefetched (the node-or-leaf choice was a data-dependent branch: callgrind's branch
+/// simulation put 6% of the bvh8 batch's conditional mispredicts on it, armadillo).
 template <int W>
 inline void prefetch_child(std::span<const WideNode<W>> nodes, std::span<const TriangleBlock<W>> blocks,
                            std::uint32_t ref) {
-  const char* at = ChildRef::is_leaf(ref) ? reinterpret_cast<const char*>(&blocks[ChildRef::first_block(ref)])
-                                          : reinterpret_cast<const char*>(&nodes[ChildRef::node_index(ref)]);
-  const std::size_t bytes = ChildRef::is_leaf(ref) ? sizeof(TriangleBlock<W>) : sizeof(WideNode<W>);
+  const std::uintptr_t node_at = reinterpret_cast<std::uintptr_t>(nodes.data()) +
+                                 std::uintptr_t(ChildRef::node_index(ref) & ~ChildRef::leaf_bit) * sizeof(WideNode<W>);
+  const std::uintptr_t block_at = reinterpret_cast<std::uintptr_t>(blocks.data()) +
+                                  std::uintptr_t(ChildRef::first_block(ref)) * sizeof(TriangleBlock<W>);
+  const std::uintptr_t leaf = std::uintptr_t(0) - std::uintptr_t(ref >> 31);  // all ones for a leaf ref
+  const char* at = reinterpret_cast<const char*>((block_at & leaf) | (node_at & ~leaf));
+  constexpr std::size_t bytes = std::max(sizeof(TriangleBlock<W>), sizeof(WideNode<W>));
   for (std::size_t off = 0; off < bytes; off += 64) __builtin_prefetch(at + off);
 }
 
@@ -127,7 +134,8 @@ void traverse_nearest(std::span<const WideNode<W>> nodes, std::span<const Triang
   SlotStack<Entry, 32 * W, W + 1> stack;
   std::uint32_t ref = ChildRef::make_inner(0);
   for (;;) {
-    if (ChildRef::is_leaf(ref)) {
+    // The leaf bit alone (is_leaf also tests for `empty`, a second branch: no empty ref is ever visited here).
+    if ((ref & ChildRef::leaf_bit) != 0) {
       const std::uint32_t first = ChildRef::first_block(ref), count = ChildRef::block_count(ref);
       for (std::uint32_t k = 0; k < count; ++k) leaf(blocks[first + k]);
     } else {
