@@ -7,6 +7,7 @@
 #include <bit>
 #include <cstdint>
 #include <random>
+#include <type_traits>
 #include <vector>
 
 #include "math/watertight.hpp"
@@ -15,11 +16,6 @@
 using namespace mq;
 
 namespace {
-
-template <int N>
-struct Width {
-  static constexpr int W = N;
-};
 
 template <int W>
 bool same_lanes(const detail::simd::vfloat<W>& a, const detail::simd::vfloat<W>& b) {
@@ -49,8 +45,9 @@ std::vector<Ray> setup_rays() {
 
 }  // namespace
 
-TEST_CASE_TEMPLATE("branch-free watertight setup equals the scalar setup, bitwise", T, Width<4>, Width<8>) {
-  constexpr int W = T::W;
+TEST_CASE_TEMPLATE("branch-free watertight setup equals the scalar setup, bitwise", T, std::integral_constant<int, 4>,
+                   std::integral_constant<int, 8>) {
+  constexpr int W = T::value;
   int checked = 0, wrong = 0;
   for (const Ray& r : setup_rays()) {
     if (!detail::ray_is_valid(r)) continue;
