@@ -126,8 +126,8 @@ void register_machine_cases() {
   }
   const int n = ts.back();
   const std::string N = std::to_string(n);
-  add_ratio("machine ceiling: independent multiply-add chains, " + N + " threads vs 1", case_name("machine", "ceiling", "compute", n),
-            case_name("machine", "ceiling", "compute", 1), 0);
+  add_ratio("machine ceiling: independent multiply-add chains, " + N + " threads vs 1",
+            case_name("machine", "ceiling", "compute", n), case_name("machine", "ceiling", "compute", 1), 0);
   add_ratio("machine ceiling: L2-resident pointer chase, " + N + " threads vs 1",
             case_name("machine", "ceiling", "l2_chase", n), case_name("machine", "ceiling", "l2_chase", 1), 0);
   add_ratio("machine ceiling: 256 MiB streaming read, " + N + " threads vs 1",
@@ -139,7 +139,8 @@ std::vector<std::string> machine_case_names() {
   const std::vector<int> ts = thread_counts();
   if (ts.size() < 2) return names;
   for (int t : ts)
-    for (const char* kind : {"compute", "l2_chase", "dram_read"}) names.push_back(case_name("machine", "ceiling", kind, t));
+    for (const char* kind : {"compute", "l2_chase", "dram_read"})
+      names.push_back(case_name("machine", "ceiling", kind, t));
   return names;
 }
 

@@ -267,7 +267,8 @@ TEST_CASE_TEMPLATE("closest_point: batch with many tied candidate blocks equals 
   const Scene naive = build_naive(m);
   std::vector<Vec3> pts;
   for (float z : {1e-6f, 0.01f, 0.5f, 3.0f, 100.0f}) pts.push_back({0, 0, z});
-  for (Vec3 p : test::random_points(21, 200, Aabb{{-0.05f, -0.05f, 0.0f}, {0.05f, 0.05f, 2.0f}}, 0.0f)) pts.push_back(p);
+  for (Vec3 p : test::random_points(21, 200, Aabb{{-0.05f, -0.05f, 0.0f}, {0.05f, 0.05f, 2.0f}}, 0.0f))
+    pts.push_back(p);
   for (Vec3 p : test::random_points(22, 200, test::bounds(m), 1.5f)) pts.push_back(p);
   std::vector<ClosestPoint> out(pts.size());
   s.closest_points(pts, out, inf, QueryOptions{.threads = 1});

@@ -172,8 +172,8 @@ ClosestPoint closest_eager(const BvhArrays<W>& a, const ClosestFrames<W>* frames
   } else {
     // Seeded (the batch): the blocks with candidates are queued without a branch on whether a block has any (a
     // data-dependent branch that waited on the whole float filter) and decided two at a time, so the traversal
-    // runs on while the filter's verdict is still in flight; the bound then tightens up to one candidate block later, which can only
-    // let more lanes through (a superset of the visits: the same answer). Flushing at 2 queued blocks measured best
+    // runs on while the filter's verdict is still in flight; the bound then tightens up to one candidate block
+    // later, which can only let more lanes through (a superset of the visits: the same answer). Flushing at 2 queued blocks measured best
     // (CPU time, bvh8 batch, armadillo, min of 40 calls x 15-20 alternating processes: 2 -2..-5%, 4 -2..-3%,
     // 8 slower; flushing every k leaf visits instead, a branch that does not wait on the filter, measured the same).
     constexpr int kPending = 2;
