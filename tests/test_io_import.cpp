@@ -364,11 +364,12 @@ TEST_CASE("import: a PLY mesh equals the OFF and OBJ of the same mesh, triangle 
   }
   for (const auto& f : faces) {
     off += std::to_string(f.size());
-    for (std::uint32_t i : f) off += " " + std::to_string(i);
+    // append, not " " + std::to_string: GCC 12 warns -Wrestrict on that (a false positive)
+    for (std::uint32_t i : f) off.append(" ").append(std::to_string(i));
     off += "\n";
     if (f.size() < 3) continue;  // OBJ lines and points are not triangles either way
     obj += "f";
-    for (std::uint32_t i : f) obj += " " + std::to_string(i + 1);
+    for (std::uint32_t i : f) obj.append(" ").append(std::to_string(i + 1));
     obj += "\n";
   }
   const mq::Mesh from_off = mq::import_mesh(write_file("r.off", off).string());
