@@ -14,6 +14,7 @@
 //   at once, the others ray by ray with the single-ray block test (packet_leaf.hpp); subtrees with very few rays
 //   left are finished with the single-ray kernel. Each path is bitwise the single-ray answer, and the tie rule
 //   (smaller t, then smaller prim) makes the result independent of the visiting order.
+#include <cstddef>
 #include <cstdint>
 #include <new>
 #include <span>
@@ -39,6 +40,22 @@ struct CoherentEntry {
 /// A subtree with at most this many active rays is finished ray by ray (single-ray kernel): below it the W-wide
 /// frustum test plus one P-ray box test per child costs more than a single ray's node test per ray.
 inline constexpr int coherent_switch_threshold = 2;
+
+/// Starts loading all that a child hit by the packet will read: its whole node, or every triangle block of its
+/// leaf (the leaf test's triangle culling reads the vertices of each block). Issued when the child is pushed, so
+/// the loads of a packet's next children overlap each other and the work before their pop. Pays once the tree
+/// outgrows the caches; camera, BVH8 packet16, one thread, A/B in one process, CPU ms (min of 6-12), without /
+/// leaves only / leaves and nodes: armadillo_s2 (832K) 37.1 / 32.2 / 31.4, armadillo_s4 (13.3M) 118-125 /
+/// 94-99 / 77-85; armadillo (52K, cache-resident) 16.0 / 16.2 / 16.1 (noise).
+template <int W>
+[[gnu::always_inline]] inline void prefetch_coherent_child(const WideNode<W>* nodes, const TriangleBlock<W>* blocks,
+                                                           std::uint32_t ref) {
+  const bool inner = ChildRef::is_inner(ref);
+  const char* p = inner ? reinterpret_cast<const char*>(nodes + ChildRef::node_index(ref))
+                        : reinterpret_cast<const char*>(blocks + ChildRef::first_block(ref));
+  const std::size_t bytes = inner ? sizeof(WideNode<W>) : ChildRef::block_count(ref) * sizeof(TriangleBlock<W>);
+  for (std::size_t b = 0; b < bytes; b += 64) __builtin_prefetch(p + b);
+}
 
 /// The bits of the L lanes of vector c within a P-bit ray mask.
 template <int L>
@@ -145,7 +162,10 @@ bool trace_coherent(const BvhArrays<W>& bvh, std::span<const Ray> rays, PacketRa
         const int k = first_bit(cm);
         if (ChildRef::is_empty(node.child[k])) continue;
         const std::uint32_t m = intersect_child_octant<W, P>(node, k, pk, octant) & active & ~done;
-        if (m != 0) stack[sp++] = {node.child[k], bound[k], m};
+        if (m != 0) {
+          prefetch_coherent_child<W>(nodes, blocks, node.child[k]);
+          stack[sp++] = {node.child[k], bound[k], m};
+        }
       }
       const int hit_children = sp - first_entry;
       if (hit_children > 0) {

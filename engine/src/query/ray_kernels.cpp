@@ -172,6 +172,7 @@ void BvhScene<W>::intersect(std::span<const Ray> rays, std::span<Hit> hits, cons
       packet_detail::LazyRootBox root;  // per task: made by its first packet that reaches the tree
       for (std::size_t g = begin; g < end; ++g) {
         const std::size_t first = g * P, count = std::min(P, rays.size() - first);
+        packet_detail::prefetch_rays(rays, first + packet_detail::prefetch_rays_ahead, P);
         if (P == 8) {
           closest_packet<W, 8>(*this, root, rays.subspan(first, count), hits.data() + first);
         } else {

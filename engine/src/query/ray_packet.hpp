@@ -51,6 +51,20 @@ bool batch_looks_coherent(std::span<const Ray> rays);
 
 namespace packet_detail {
 
+/// How far ahead of the packet being traced a batch prefetches rays: 64 rays, 4 packets of 16 (2 KiB). A camera's
+/// rays stream from memory (1024^2 rays are 32 MiB) and most packets miss the mesh, so the next packets' loads
+/// otherwise stall their setup. Armadillo camera, BVH8 packet16, one thread, A/B in one process (min of 25):
+/// 16.13 / 15.81 / 16.50 ms -> 15.62 / 15.62 / 15.98 ms at 4 packets ahead (2 and 8 about the same).
+inline constexpr std::size_t prefetch_rays_ahead = 64;
+
+/// Prefetches rays[first, first + count) into the cache, those that exist.
+inline void prefetch_rays(std::span<const Ray> rays, std::size_t first, std::size_t count) {
+  if (first >= rays.size()) return;
+  const char* p = reinterpret_cast<const char*>(rays.data() + first);
+  const std::size_t bytes = std::min(count, rays.size() - first) * sizeof(Ray);
+  for (std::size_t b = 0; b < bytes; b += 64) __builtin_prefetch(p + b);
+}
+
 /// A packet stack entry: per-ray entry distances (valid where `mask` is set). 64-byte aligned rows.
 template <int P>
 struct alignas(64) PacketEntry {
