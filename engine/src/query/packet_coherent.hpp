@@ -11,8 +11,8 @@
 //   reaches its bound: for a dropped ray every hit in the subtree lies strictly beyond its closest hit so far,
 //   since the bound is below the ray's own widened entry distance.
 // - Leaves reached by enough rays sharing an axis permutation are tested triangle by triangle against all of them
-//   at once, the others ray by ray with the single-ray block test (packet_leaf.hpp); subtrees with very few rays
-//   left are finished with the single-ray kernel. Each path is bitwise the single-ray answer, and the tie rule
+//   at once, the others ray by ray with the single-ray block test (packet_leaf.hpp); for any hit, subtrees with
+//   very few rays left are finished with the single-ray kernel. Each path is bitwise the single-ray answer, and the tie rule
 //   (smaller t, then smaller prim) makes the result independent of the visiting order.
 #include <cstddef>
 #include <cstdint>
@@ -37,9 +37,14 @@ struct CoherentEntry {
   std::uint32_t rays;
 };
 
-/// A subtree with at most this many active rays is finished ray by ray (single-ray kernel): below it the W-wide
-/// frustum test plus one P-ray box test per child costs more than a single ray's node test per ray.
-inline constexpr int coherent_switch_threshold = 2;
+/// A subtree with at most this many active rays is finished ray by ray (single-ray kernel). Closest hit: never
+/// (0): with the children prefetched as they are pushed, the packet's own node and leaf tests beat the single-ray
+/// kernel even for one ray. Camera, BVH8 packet16, one thread, A/B in one process, CPU ms (min of 8-20, either
+/// order), threshold 2 -> 0: armadillo 14.88-15.04 -> 14.78-14.85, armadillo_s2 29.2-29.5 -> 28.3-28.5,
+/// armadillo_s4 74.6 -> 68.8; threshold 1 in between. Any hit keeps 2 (not measured again): below it the W-wide
+/// frustum test plus one P-ray box test per child cost more than a single ray's node test per ray.
+template <bool AnyHit>
+inline constexpr int coherent_switch_threshold = AnyHit ? 2 : 0;
 
 /// Starts loading all that a child hit by the packet will read: its whole node, or every triangle block of its
 /// leaf (the leaf test's triangle culling reads the vertices of each block). Issued when the child is pushed, so
@@ -136,7 +141,7 @@ bool trace_coherent(const BvhArrays<W>& bvh, std::span<const Ray> rays, PacketRa
   int sp = 0;
   std::uint32_t cur = ChildRef::make_inner(0), active = packet;
   for (;;) {
-    if (popcount(active) <= coherent_switch_threshold) {
+    if (coherent_switch_threshold<AnyHit> > 0 && popcount(active) <= coherent_switch_threshold<AnyHit>) {
       // Few rays left in this subtree: finish it ray by ray.
       std::uint32_t changed = 0;
       for (std::uint32_t m = active; m; m = clear_first(m)) {
