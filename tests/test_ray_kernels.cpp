@@ -212,6 +212,19 @@ TEST_CASE_TEMPLATE("ray kernels: coherent camera tiles (frustum-ordered packet t
   check_all_kernels<T::W>(build_bvh<T::W>(soup), tiled_camera(c + e * 1.5f, c, 48, 0.4f));
 }
 
+TEST_CASE_TEMPLATE("ray kernels: coherent tiles whose rays part ways (one or two rays left in a subtree)", T,
+                   Width<4>, Width<8>) {
+  // A finely tessellated sphere seen through a coarse image: the 16 rays of a tile land triangles apart, so most
+  // subtrees below the top levels are entered by one or two rays of the packet, which the closest-hit coherent
+  // traversal keeps in the packet (no switch to single rays).
+  const Mesh mesh = test::sphere(120, 192, 1.0f, {}, 0.05f, 11);
+  const Scene scene = build_bvh<T::W>(mesh);
+  for (const Vec3 eye : {Vec3{0.1f, 0.2f, 4.0f}, Vec3{2.5f, -2.4f, 1.0f}}) {
+    check_all_kernels<T::W>(scene, tiled_camera(eye, {}, 16, 0.3f));
+    check_all_kernels<T::W>(scene, tiled_camera(eye, {}, 16, 0.3f, length(eye)));
+  }
+}
+
 TEST_CASE_TEMPLATE("ray kernels: random and camera rays on random soups", T, Width<4>, Width<8>) {
   for (std::uint64_t seed : {1u, 2u, 3u}) {
     const Mesh mesh = test::random_soup(seed, 1500 * seed);
