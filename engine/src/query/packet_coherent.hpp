@@ -12,8 +12,8 @@
 //   since the bound is below the ray's own widened entry distance.
 // - Leaves reached by enough rays sharing an axis permutation are tested triangle by triangle against all of them
 //   at once, the others ray by ray with the single-ray block test (packet_leaf.hpp); for any hit, subtrees with
-//   very few rays left are finished with the single-ray kernel. Each path is bitwise the single-ray answer, and the tie rule
-//   (smaller t, then smaller prim) makes the result independent of the visiting order.
+//   very few rays left are finished with the single-ray kernel. Each path is bitwise the single-ray answer, and
+//   the tie rule (smaller t, then smaller prim) makes the result independent of the visiting order.
 #include <cstddef>
 #include <cstdint>
 #include <new>
@@ -51,7 +51,9 @@ inline constexpr int coherent_switch_threshold = AnyHit ? 2 : 0;
 /// the loads of a packet's next children overlap each other and the work before their pop. Pays once the tree
 /// outgrows the caches; camera, BVH8 packet16, one thread, A/B in one process, CPU ms (min of 6-12), without /
 /// leaves only / leaves and nodes: armadillo_s2 (832K) 37.1 / 32.2 / 31.4, armadillo_s4 (13.3M) 118-125 /
-/// 94-99 / 77-85; armadillo (52K, cache-resident) 16.0 / 16.2 / 16.1 (noise).
+/// 94-99 / 77-85; armadillo (52K, cache-resident) 16.0 / 16.2 / 16.1 (noise). Prefetching every frustum candidate
+/// before the per-ray tests instead costs more than it hides (armadillo 15.5 -> 16.3-16.6, armadillo_s2 29.0 ->
+/// 30.1): a seventh of the candidates are hit by no ray.
 template <int W>
 [[gnu::always_inline]] inline void prefetch_coherent_child(const WideNode<W>* nodes, const TriangleBlock<W>* blocks,
                                                            std::uint32_t ref) {
