@@ -44,6 +44,13 @@ void reserve_for_task(LocalTree<W>& t, std::size_t n) {
   reserve_for(t, std::min<std::size_t>(n, W * parallel_task_threshold));
 }
 
+/// A BuildRange that is written before it is read, left uninitialised until then: a wide node's collapse holds 3 W
+/// of them (~200 bytes each), and default-initialising them was most of build_node's own time.
+union RangeSlot {
+  BuildRange r;
+  RangeSlot() {}
+};
+
 template <int W>
 class WideBuilder {
  public:
@@ -54,16 +61,16 @@ class WideBuilder {
   /// Builds the wide node for the planned inner range `r` (and its subtree) into `out`; returns its index.
   std::uint32_t build_node(const BuildRange& r, LocalTree<W>& out) const {
     // Collapse: open the inner child with the largest surface area (first on ties) until W children.
-    BuildRange kids[W];
-    Opened opened[W];  // opened[i]: kids[i]'s split, when already made
+    RangeSlot kids[W];
+    Opened opened[W];  // opened[i]: kids[i]'s split, when already made (done)
     int count = 1;
-    kids[0] = r;
+    kids[0].r = r;
     while (count < W) {
       int open = -1;
       double open_area = -1.0;
       for (int i = 0; i < count; ++i) {
-        if (kids[i].split.kind == Split::leaf) continue;
-        const double area = kids[i].box.half_area();
+        if (kids[i].r.split.kind == Split::leaf) continue;
+        const double area = kids[i].r.box.half_area();
         if (area > open_area) {
           open = i;
           open_area = area;
@@ -80,22 +87,21 @@ class WideBuilder {
         // (camera / random / random any hit / shadow): sphere20k -3 / -5 / -9 / -13%, armadillo -2 / -2 / -0.5 /
         // -2%, overlap +2.4 / +1.7 / +1.1 / +0.5%.
         for (int i = 0; i < count; ++i) {
-          if (!sah_.multi_block(kids[i])) continue;
-          const double area = kids[i].box.half_area();
+          if (!sah_.multi_block(kids[i].r)) continue;
+          const double area = kids[i].r.box.half_area();
           if (area > open_area) {
             open = i;
             open_area = area;
           }
         }
-        if (open >= 0) sah_.plan_split(kids[open]);
+        if (open >= 0) sah_.plan_split(kids[open].r);
       }
       if (open < 0) break;
       if (!opened[open].done) split_frontier(kids, opened, count, open);
-      for (int i = count; i > open + 1; --i) kids[i] = kids[i - 1], opened[i] = opened[i - 1];
-      kids[open] = opened[open].left;
-      kids[open + 1] = opened[open].right;
-      opened[open] = Opened{};
-      opened[open + 1] = Opened{};
+      for (int i = count; i > open + 1; --i) kids[i].r = kids[i - 1].r, opened[i] = opened[i - 1];
+      kids[open].r = opened[open].left.r;
+      kids[open + 1].r = opened[open].right.r;
+      opened[open].done = opened[open + 1].done = false;
       ++count;
     }
 
@@ -103,7 +109,7 @@ class WideBuilder {
     out.nodes.push_back(empty_node<W>());
     for (int i = 0; i < count; ++i) {
       WideNode<W>& n = out.nodes[index];
-      const BuildBox& b = kids[i].box;  // exact float min/max of the triangles' corners: conservative
+      const BuildBox& b = kids[i].r.box;  // exact float min/max of the triangles' corners: conservative
       n.lo_x[i] = b.lo[0], n.lo_y[i] = b.lo[1], n.lo_z[i] = b.lo[2];
       n.hi_x[i] = b.hi[0], n.hi_y[i] = b.hi[1], n.hi_z[i] = b.hi[2];
     }
@@ -112,7 +118,7 @@ class WideBuilder {
     int big[W];
     int big_count = 0;
     for (int i = 0; i < count; ++i) {
-      const BuildRange& k = kids[i];
+      const BuildRange& k = kids[i].r;
       if (k.split.kind == Split::leaf) {
         out.leaves.push_back({static_cast<std::uint32_t>(k.begin), static_cast<std::uint32_t>(k.size()), index,
                               static_cast<std::uint32_t>(i)});
@@ -125,18 +131,18 @@ class WideBuilder {
     }
     if (big_count > 0 && !parallel_) {  // the same nodes, in the same order, as linking subtrees built apart
       for (int j = 0; j < big_count; ++j) {
-        const std::uint32_t child = build_node(kids[big[j]], out);
+        const std::uint32_t child = build_node(kids[big[j]].r, out);
         out.nodes[index].child[big[j]] = ChildRef::make_inner(child);
       }
     } else if (big_count > 0) {
       std::unique_ptr<LocalTree<W>> sub[W];
       for (int j = 0; j < big_count; ++j) {
         sub[j] = std::make_unique<LocalTree<W>>();
-        reserve_for_task(*sub[j], kids[big[j]].size());
+        reserve_for_task(*sub[j], kids[big[j]].r.size());
       }
       parallel_for(std::size_t(big_count), 1, [&](std::size_t b, std::size_t e) {
         for (std::size_t j = b; j < e; ++j) {
-          build_node(kids[big[j]], *sub[j]);
+          build_node(kids[big[j]].r, *sub[j]);
           sub[j]->finish();
         }
       });
@@ -151,7 +157,7 @@ class WideBuilder {
   /// A kid's split, made ahead of the collapse's choice (see split_frontier).
   struct Opened {
     bool done = false;
-    BuildRange left, right;
+    RangeSlot left, right;  ///< valid when done
   };
 
   /// Splits kids[open], which the collapse opens next. In a parallel build, when the other unsplit inner kids are
@@ -163,22 +169,23 @@ class WideBuilder {
   /// again by its own build_node, where partitioning the already partitioned range moves nothing and plans the
   /// same children. Median splits are not made ahead: nth_element is not idempotent (a second call may permute
   /// each side), so a kid split twice could end in a different order.
-  void split_frontier(BuildRange* kids, Opened* opened, int count, int open) const {
+  void split_frontier(RangeSlot* kids, Opened* opened, int count, int open) const {
     int todo[W];
     int n = 0;
     todo[n++] = open;
-    if (parallel_ && kids[open].size() >= parallel_task_threshold) {
+    if (parallel_ && kids[open].r.size() >= parallel_task_threshold) {
       for (int i = 0; i < count; ++i)
-        if (i != open && !opened[i].done && kids[i].split.kind == Split::sah &&
-            kids[i].size() >= parallel_task_threshold)
+        if (i != open && !opened[i].done && kids[i].r.split.kind == Split::sah &&
+            kids[i].r.size() >= parallel_task_threshold)
           todo[n++] = i;
       if (n > W - count) n = 1;  // room to open only some of them: which ones depends on their children's areas
     }
     if (n == 1) {
-      sah_.split(kids[open], opened[open].left, opened[open].right);
+      sah_.split(kids[open].r, opened[open].left.r, opened[open].right.r);
     } else {
       parallel_for(std::size_t(n), 1, [&](std::size_t b, std::size_t e) {
-        for (std::size_t j = b; j < e; ++j) sah_.split(kids[todo[j]], opened[todo[j]].left, opened[todo[j]].right);
+        for (std::size_t j = b; j < e; ++j)
+          sah_.split(kids[todo[j]].r, opened[todo[j]].left.r, opened[todo[j]].right.r);
       });
     }
     for (int j = 0; j < n; ++j) opened[todo[j]].done = true;
