@@ -362,6 +362,28 @@ TEST_CASE_TEMPLATE("bvh build: deterministic across thread counts and runs", WT,
   }
 }
 
+TEST_CASE_TEMPLATE("bvh build: deterministic with non-default options and more threads than cores", WT,
+                   std::integral_constant<int, 4>, std::integral_constant<int, 8>) {
+  constexpr int W = WT::value;
+  // Small-range bucket counts (bins below and above small_range_bins), small and large leaves, and 3 or 5 threads
+  // (oversubscribed on a small host: tasks are stolen in other orders).
+  const Mesh mesh = test::random_soup(81, 90000, 1.0f, {}, 0.02f);
+  for (int bins : {4, 32})
+    for (int leaf : {2, 16}) {
+      CAPTURE(bins);
+      CAPTURE(leaf);
+      BuildOptions one, three, five;
+      one.bins = three.bins = five.bins = bins;
+      one.max_leaf_size = three.max_leaf_size = five.max_leaf_size = leaf;
+      one.threads = 1;
+      three.threads = 3;
+      five.threads = 5;
+      const auto a = build_bvh<W>(mesh, one);
+      CHECK(same_tree(*a, *build_bvh<W>(mesh, three)));
+      CHECK(same_tree(*a, *build_bvh<W>(mesh, five)));
+    }
+}
+
 TEST_CASE("bvh build: Scene facade builds both widths and reports stats") {
   const Mesh mesh = test::sphere(32, 64);
   for (int w : {4, 8}) {
