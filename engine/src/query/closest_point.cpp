@@ -10,8 +10,8 @@
 // Most reference calls are ties anyway: the ~6 triangles around a closest vertex all have to be decided.)
 // Children are culled on the larger of their box distance and their oriented-box distance (query/closest_frames.hpp,
 // computed on the first query of a scene).
-// The batch query visits its points in Morton order and starts each query with the nearest of the recent points'
-// winning triangles as its first candidate (see closest_points below).
+// The batch query visits its points in Morton order and starts each query with a first bound from the recent points'
+// winning triangles: the distance to their nearest corner (see closest_points below).
 #include <algorithm>
 #include <cassert>
 #include <cmath>
@@ -60,15 +60,6 @@ const ChildFrames<W>* frames_data(const ClosestFrames<W>* f) {
   return f != nullptr && !f->frames.empty() ? f->frames.data() : nullptr;
 }
 
-/// The lane of `bits` (not empty) with the smallest d2 (the first such; the first lane of bits when NaNs hide it).
-template <int W>
-int nearest_lane(const float (&d2)[W], std::uint32_t bits) {
-  using V = simd::vfloat<W>;
-  const V masked = simd::select<W>(simd::mask_from_bits<W>(bits), simd::load<W>(d2), V(inf));
-  const std::uint32_t at_min = simd::movemask<W>(masked == V(simd::reduce_min<W>(masked))) & bits;
-  return simd::first_bit(at_min != 0 ? at_min : bits);
-}
-
 template <int W>
 Triangle lane_triangle(const TriangleBlock<W>& blk, int i) {
   return {{blk.v0_x[i], blk.v0_y[i], blk.v0_z[i]}, {blk.v1_x[i], blk.v1_y[i], blk.v1_z[i]},
@@ -103,15 +94,9 @@ struct Best {
     return false;
   }
 
-  /// The answer: the reference's closest point on the winning lane (computed once per query; not again when the
-  /// winner is `known`'s lane, whose reference result `known_r` is then reused: the same call on the same input).
-  ClosestPoint result(const DVec3& pd, float max_dist, LaneRef<W> known = {},
-                      const TrianglePointD* known_r = nullptr) const {
+  /// The answer: the reference's closest point on the winning lane (the one scalar reference call of a query).
+  ClosestPoint result(const DVec3& pd, float max_dist) const {
     if (at.block == nullptr) return ClosestPoint{};
-    if (known_r != nullptr && at.block == known.block && at.lane == known.lane) {
-      assert(known_r->dist2 == dist2);
-      return to_closest_point(*known_r, prim, max_dist);
-    }
     const Triangle t = lane_triangle(*at.block, at.lane);
     const TrianglePointD r = closest_point_on_triangle_d(pd, DVec3(t.v0), DVec3(t.v1), DVec3(t.v2));
     assert(r.dist2 == dist2);
@@ -122,36 +107,29 @@ struct Best {
 /// Nearest-first traversal; every lane that may beat the current best is decided by its reference distance (all
 /// candidate lanes of a block in one double-SIMD call, simd/point_triangle_exact.hpp, bitwise the scalar
 /// reference's). Exact as long as the float filters never exceed the reference by more than `slack` (see
-/// closest_slack). `seed` (optional) is any real lane, decided first: its reference distance bounds the search from
-/// the start. The rule is order-independent and every lane that could beat or tie the seed is still visited, so the
-/// answer is the same with any seed or none. Writes the winning lane to `winner` (block null when nothing was found).
-/// Without a seed the traversal is best-first (traverse_best_first: its first bound is loose, and depth-first order
-/// would visit more), with one depth-first (traverse_nearest: cheaper per node, and the seed's bound is already tight;
-/// best-first there cost the batch 3-4%). Either visits every block that could hold the answer or a tie.
+/// closest_slack). `seed_bound` is an upper bound, up to float rounding far below the slack, of the distance from p
+/// to some triangle of the scene (inf: none known), so the answer is never farther: the search starts bounded by it,
+/// and every lane that could win or tie is still within the bound and decided. The rule is order-independent, so the
+/// answer is the same for any seed bound. Writes the winning lane to `winner` (block null when nothing was found).
+/// Without a seed bound the traversal is best-first (traverse_best_first: its first bound is loose, and depth-first
+/// order would visit more), with one depth-first (traverse_nearest: cheaper per node, and the seed's bound is already
+/// tight; best-first there cost the batch 3-4%). Either visits every block that could hold the answer or a tie.
 template <int W>
 ClosestPoint closest_eager(const BvhArrays<W>& a, const ClosestFrames<W>* frames, Vec3 p, float max_dist, float slack,
-                           LaneRef<W> seed, LaneRef<W>& winner) {
+                           float seed_bound, LaneRef<W>& winner) {
   const DVec3 pd(p);
   Best<W> best;
-  float bound = max_dist + slack;
+  float bound = std::min(max_dist, seed_bound) + slack;
   float bound2 = bound * bound;
   auto tighten = [&] {
     bound = std::min(max_dist, float(std::sqrt(best.dist2))) + slack;
     bound2 = bound * bound;
   };
-  // The seed's whole reference result is kept: in a Morton-ordered batch the seed is often the winner, whose
-  // closest point then needs no second reference call.
-  TrianglePointD seed_r{};
-  if (seed.block != nullptr) {
-    const Triangle t = lane_triangle(*seed.block, seed.lane);
-    seed_r = closest_point_on_triangle_d(pd, DVec3(t.v0), DVec3(t.v1), DVec3(t.v2));
-    if (best.offer(*seed.block, seed.lane, seed_r.dist2)) tighten();
-  }
   auto decide = [&](const TriangleBlock<W>& blk, std::uint32_t bits) {
     alignas(64) double e2[W];
     exact_lane_distance2<W>(blk, pd, bits, e2);
     // Only the lanes that beat the best as it stands are offered (one test for the block, rarely true: most
-    // candidates are ties around a closest corner, or the seed itself), so no branch per candidate lane. The best
+    // candidates are ties around a closest corner), so no branch per candidate lane. The best
     // only improves while they are offered, so no other lane could have won.
     std::uint32_t below, equal;
     lanes_below_or_equal<W>(e2, bits, best.dist2, below, equal);
@@ -163,7 +141,7 @@ ClosestPoint closest_eager(const BvhArrays<W>& a, const ClosestFrames<W>* frames
     }
     tighten();
   };
-  if (seed.block == nullptr) {
+  if (!(seed_bound < inf)) {
     traverse_best_first<W>(a.nodes, a.blocks, frames_data(frames), p, bound2, [&](const TriangleBlock<W>& blk) {
       alignas(64) float d2[W];
       const std::uint32_t bits = candidate_lanes(blk, p, bound2, d2);
@@ -197,15 +175,17 @@ ClosestPoint closest_eager(const BvhArrays<W>& a, const ClosestFrames<W>* frames
     flush();
   }
   winner = best.at;
-  return best.result(pd, max_dist, seed, seed.block != nullptr ? &seed_r : nullptr);
+  return best.result(pd, max_dist);
 }
 
-/// The winning lanes of a batch's last W queries (in Morton order, distinct prims), copied into one block, so that
-/// one SIMD test over their bounding boxes picks the nearest as the next query's seed: better than the previous
-/// point's winner alone, since a Morton curve's neighbours are not always its predecessor (callgrind, 8192 uniform
-/// points, batch instructions per query: armadillo -3.0%, overlap -3.8%, armadillo_s2 -6.2%, sphere20k +0.1%;
-/// picking by the SIMD triangle distance instead of the boxes chose better seeds but cost more: -1.4 / -2.1 / -5.5 /
-/// +1.7%). Only a seed: any lane gives the same answers (see closest_eager).
+/// The winning triangles of a batch's last W queries (in Morton order, distinct prims), copied into one block, so
+/// that one SIMD pass over their corners bounds the next query's answer from above (corner_bound): better than the
+/// previous point's winner alone, since a Morton curve's neighbours are not always its predecessor.
+/// The bound used to come from a seed lane, the held triangle with the nearest bounding box, decided first by the
+/// scalar reference (which the query's answer then reused when the seed won, a quarter of the queries): the corner
+/// bound needs no reference call and no branch, and starts looser by at most a triangle's size (armadillo, 8192
+/// uniform points: the seed lane won 25% of the time). bvh8 batch, CPU time, min of 25 runs over 5 alternating
+/// processes: sphere20k -7.6%, armadillo -6.7%, overlap -0.7%. Only a bound: any gives the same answers.
 template <int W>
 class SeedRing {
  public:
@@ -227,22 +207,31 @@ class SeedRing {
     held_.v1_x[i] = b.v1_x[j], held_.v1_y[i] = b.v1_y[j], held_.v1_z[i] = b.v1_z[j];
     held_.v2_x[i] = b.v2_x[j], held_.v2_y[i] = b.v2_y[j], held_.v2_z[i] = b.v2_z[j];
     held_.prim[i] = b.prim[j];
-    lanes_[i] = w;
   }
 
-  /// The held lane whose triangle's bounding box is nearest to p (none while nothing is held).
-  LaneRef<W> nearest(Vec3 p) const {
-    const simd::vint<W> prims = simd::load_int<W>(held_.prim);
-    const std::uint32_t real = ~simd::movemask<W>(simd::as_fmask<W>(prims == simd::vint<W>(-1))) & ((1u << W) - 1u);
-    if (real == 0) return {};
-    alignas(64) float d2[W];
-    simd::store<W>(d2, point_triangle_box_distance2<W>(held_, p));
-    return lanes_[nearest_lane<W>(d2, real)];
+  /// The distance from p to the nearest corner of a held triangle (inf while nothing is held): an upper bound of the
+  /// distance from p to the scene, since a corner is a point of its triangle. In float: each squared distance is a
+  /// sum of three rounded squares of rounded differences, within a relative 6 u (u = 2^-24) of the exact one, so the
+  /// bound differs from the exact corner distance by at most ~3 u of it, and that distance is at most
+  /// |p| + |corner| <= 2 sqrt(3) m (m: the largest coordinate magnitude of p and the tree, closest_slack_at), so by at
+  /// most ~11 u m: far inside the traversal's slack of 1024 ulp (2048 u) of m, which the bound is widened by.
+  float corner_bound(Vec3 p) const {
+    using V = simd::vfloat<W>;
+    using simd::load;
+    const V px(p.x), py(p.y), pz(p.z);
+    auto corner2 = [&](const float* x, const float* y, const float* z) {
+      const V dx = px - load<W>(x), dy = py - load<W>(y), dz = pz - load<W>(z);
+      return dx * dx + dy * dy + dz * dz;
+    };
+    const V d2 = simd::min<W>(simd::min<W>(corner2(held_.v0_x, held_.v0_y, held_.v0_z),
+                                           corner2(held_.v1_x, held_.v1_y, held_.v1_z)),
+                              corner2(held_.v2_x, held_.v2_y, held_.v2_z));
+    const auto padding = simd::as_fmask<W>(simd::load_int<W>(held_.prim) == simd::vint<W>(-1));
+    return std::sqrt(simd::reduce_min<W>(simd::select<W>(padding, V(inf), d2)));
   }
 
  private:
   TriangleBlock<W> held_{};
-  LaneRef<W> lanes_[W];
   int next_ = 0;
 };
 
@@ -319,12 +308,13 @@ ClosestPoint BvhScene<W>::closest_point(Vec3 p, float max_dist) const {
   // Nothing to find: no finite triangle, a non-finite point, or a NaN / negative range.
   if (arrays_.nodes.empty() || !is_finite(p) || !(max_dist >= 0.0f)) return ClosestPoint{};
   LaneRef<W> winner;
-  return closest_eager(arrays_, closest_frames(), p, max_dist, closest_slack(arrays_.nodes[0], p), LaneRef<W>{}, winner);
+  return closest_eager(arrays_, closest_frames(), p, max_dist, closest_slack(arrays_.nodes[0], p), inf, winner);
 }
 
 // Spatially coherent batch: consecutive points along a Morton curve are close, so the recent points' winning
-// triangles are near the current answer (a tight first bound from the nearest of them, SeedRing: fewer blocks and
-// reference calls) and the nodes and blocks they touched are still in cache. The answers are the single query's, bitwise (see closest_eager).
+// triangles are near the current answer (a tight first bound from their nearest corner, SeedRing: fewer candidate
+// blocks) and the nodes and blocks they touched are still in cache. The answers are the single query's, bitwise (see
+// closest_eager).
 template <int W>
 void BvhScene<W>::closest_points(std::span<const Vec3> points, std::span<ClosestPoint> out, float max_dist,
                                  const QueryOptions& options) const {
@@ -346,8 +336,8 @@ void BvhScene<W>::closest_points(std::span<const Vec3> points, std::span<Closest
       for (std::size_t k = begin; k < end; ++k) {
         const Vec3 p = sorted[k];
         LaneRef<W> winner;
-        out[order[k]] =
-            closest_eager(arrays_, frames, p, max_dist, closest_slack_at(slack_scale, p), recent.nearest(p), winner);
+        const float slack = closest_slack_at(slack_scale, p);
+        out[order[k]] = closest_eager(arrays_, frames, p, max_dist, slack, recent.corner_bound(p), winner);
         recent.add(winner);
       }
     });
