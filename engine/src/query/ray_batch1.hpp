@@ -38,25 +38,24 @@ void trace_batch1(const BvhArrays<W>& bvh, const Ray* rays, std::size_t first, s
       slow(i);
       continue;
     }
-    // A ray that misses all the root's children is answered without the triangle setup (camera rays beside the
-    // mesh). The root is tested again by the first step: one more L1-resident node test, off the ray's dependency
-    // chain. (Peeling the first step as a second inlined trace1_step instead grew the library's ray_kernels.cpp
-    // enough that GCC stopped inlining intersect_node into this loop: a call per node.)
+    // The root's box test, up front: a ray that misses all its children is answered without the triangle setup
+    // (camera rays beside the mesh); otherwise the first step continues from it (trace1_descend).
     simd::vfloat<W> root_tnear;
-    if (intersect_node<W, false>(nodes[0], nr, nr.tmax, root_tnear) == 0) {
+    const std::uint32_t root_mask = intersect_node<W, false>(nodes[0], nr, nr.tmax, root_tnear);
+    if (root_mask == 0) {
       done(i, Hit{});
       continue;
     }
     // The watertight setup now, branch-free (ray_single_setup.hpp): it overlaps the first node loads.
     EagerWatertightRay<W> tri(ray);
     int sp = 0;
-    std::uint32_t cur = ChildRef::make_inner(0);
+    std::uint32_t cur;
     float tfar = nr.tmax;
     Hit best;
-    TracePass p;
-    do {
+    // From an empty stack the root's children always fit (stack_capacity >= W): the result is `running`.
+    TracePass p = trace1_descend<W, AnyHit>(nodes, blocks, nodes[0], root_mask, root_tnear, stack, sp, cur);
+    while (p == TracePass::running)
       p = trace1_step<W, AnyHit, false, false>(nodes, blocks, nr, tri, stack, sp, cur, tfar, best);
-    } while (p == TracePass::running);
     if (p == TracePass::complete) [[likely]]
       done(i, best);
     else

@@ -124,6 +124,132 @@ enum class TracePass {
   running,         ///< trace1_step only: `cur` holds the next node or leaf to visit
 };
 
+/// The inner-node half of trace1_step: `mask` (not empty) and `tnear` are the ray's box test on the children of
+/// `node`; descends into one child hit (sets `cur`) and pushes the others, nearest on top (any hit: farthest
+/// first). Returns running, or stack_overflow when the pushes would not fit. The batch loop (ray_batch1.hpp)
+/// also calls it on the root, whose box test it made up front.
+template <int W, bool AnyHit>
+[[gnu::always_inline]] inline TracePass trace1_descend(const WideNode<W>* nodes, const TriangleBlock<W>* blocks,
+                                                       const WideNode<W>& node, std::uint32_t mask,
+                                                       const simd::vfloat<W>& tnear, StackEntry* stack, int& sp,
+                                                       std::uint32_t& cur) {
+  using namespace simd;
+  const int first = first_bit(mask);
+  mask = clear_first(mask);
+  if (mask == 0) {  // one child: descend without touching the stack
+    cur = node.child[first];
+    return TracePass::running;
+  }
+  if (sp + W > stack_capacity<W>) return TracePass::stack_overflow;
+  alignas(64) float tn[W];
+  store<W>(tn, tnear);
+  const int second = first_bit(mask);
+  mask = clear_first(mask);
+  if (mask == 0) {  // two children: descend into the nearer (any hit: the farther), push the other
+    // Without a branch (which entry is nearer is a coin toss on incoherent rays): masks select the pair.
+    const float t_a = tn[first], t_b = tn[second];
+    const std::uint32_t c_a = node.child[first], c_b = node.child[second];
+    // Both children start loading now, before the compare picks the one to descend into.
+    single_detail::prefetch_child<W>(nodes, blocks, c_a);
+    single_detail::prefetch_child<W>(nodes, blocks, c_b);
+    const bool swap = AnyHit ? t_b > t_a : t_b < t_a;
+    const std::uint32_t m = 0u - static_cast<std::uint32_t>(swap);
+    const std::uint32_t c_next = c_a ^ ((c_a ^ c_b) & m), c_later = c_next ^ c_a ^ c_b;
+    const std::uint32_t ta_bits = std::bit_cast<std::uint32_t>(t_a), tb_bits = std::bit_cast<std::uint32_t>(t_b);
+    const float t_later = std::bit_cast<float>(tb_bits ^ ((ta_bits ^ tb_bits) & m));
+    stack[sp++] = {c_later, t_later};
+    cur = c_next;
+    return TracePass::running;
+  }
+  if constexpr (AnyHit) {
+    // Three or more: descend into the farthest, push the others unsorted (sorting them costs more time
+    // than the order saves on random rays; the farthest first is what pays on shadow rays). Three and four:
+    // the farthest by compare-exchanges on packed (t, ref) keys (no reduction on the critical path).
+    const int third = first_bit(mask);
+    const std::uint32_t rest = clear_first(mask);
+    if (rest == 0 || clear_first(rest) == 0) {
+      std::uint64_t s0 = single_detail::entry_key(node.child[first], tn[first]);
+      std::uint64_t s1 = single_detail::entry_key(node.child[second], tn[second]);
+      std::uint64_t s2 = single_detail::entry_key(node.child[third], tn[third]);
+      single_detail::prefetch_child<W>(nodes, blocks, node.child[first]);
+      single_detail::prefetch_child<W>(nodes, blocks, node.child[second]);
+      single_detail::prefetch_child<W>(nodes, blocks, node.child[third]);
+      single_detail::compare_exchange(s0, s1);
+      single_detail::compare_exchange(s0, s2);
+      if (rest != 0) {
+        const int fourth = first_bit(rest);
+        std::uint64_t s3 = single_detail::entry_key(node.child[fourth], tn[fourth]);
+        single_detail::prefetch_child<W>(nodes, blocks, node.child[fourth]);
+        single_detail::compare_exchange(s0, s3);
+        stack[sp++] = single_detail::entry_of(s3);
+      }
+      stack[sp++] = single_detail::entry_of(s1);
+      stack[sp++] = single_detail::entry_of(s2);
+      cur = static_cast<std::uint32_t>(s0);
+      return TracePass::running;
+    }
+    const std::uint32_t hit = (1u << first) | (1u << second) | mask;
+    const int far = single_detail::farthest_lane<W>(tnear, hit);
+    for (std::uint32_t m = hit & ~(1u << far); m; m = clear_first(m)) {
+      const int i = first_bit(m);
+      stack[sp++] = {node.child[i], tn[i]};
+      single_detail::prefetch_child<W>(nodes, blocks, node.child[i]);
+    }
+    cur = node.child[far];
+    return TracePass::running;
+  }
+  // Three or more: sort by entry distance, nearest on top. Three and four (nearly all such nodes) by
+  // branch-free compare-exchange networks on packed keys (single_detail::entry_key), more by insertion.
+  const int third = first_bit(mask);
+  mask = clear_first(mask);
+  const std::uint64_t k0 = single_detail::entry_key(node.child[first], tn[first]);
+  const std::uint64_t k1 = single_detail::entry_key(node.child[second], tn[second]);
+  const std::uint64_t k2 = single_detail::entry_key(node.child[third], tn[third]);
+  single_detail::prefetch_child<W>(nodes, blocks, node.child[first]);
+  single_detail::prefetch_child<W>(nodes, blocks, node.child[second]);
+  single_detail::prefetch_child<W>(nodes, blocks, node.child[third]);
+  if (mask == 0) {
+    std::uint64_t s[3] = {k0, k1, k2};
+    single_detail::compare_exchange(s[0], s[1]);
+    single_detail::compare_exchange(s[1], s[2]);
+    single_detail::compare_exchange(s[0], s[1]);
+    stack[sp++] = single_detail::entry_of(s[0]);
+    stack[sp++] = single_detail::entry_of(s[1]);
+    cur = single_detail::entry_of(s[2]).ref;
+    return TracePass::running;
+  }
+  const int fourth = first_bit(mask);
+  mask = clear_first(mask);
+  const std::uint64_t k3 = single_detail::entry_key(node.child[fourth], tn[fourth]);
+  single_detail::prefetch_child<W>(nodes, blocks, node.child[fourth]);
+  if (mask == 0) {
+    std::uint64_t s[4] = {k0, k1, k2, k3};
+    single_detail::compare_exchange(s[0], s[1]);
+    single_detail::compare_exchange(s[2], s[3]);
+    single_detail::compare_exchange(s[0], s[2]);
+    single_detail::compare_exchange(s[1], s[3]);
+    single_detail::compare_exchange(s[1], s[2]);
+    stack[sp++] = single_detail::entry_of(s[0]);
+    stack[sp++] = single_detail::entry_of(s[1]);
+    stack[sp++] = single_detail::entry_of(s[2]);
+    cur = single_detail::entry_of(s[3]).ref;
+    return TracePass::running;
+  }
+  StackEntry* base = stack + sp;
+  stack[sp++] = single_detail::entry_of(k0);
+  stack[sp++] = single_detail::entry_of(k1);
+  stack[sp++] = single_detail::entry_of(k2);
+  stack[sp++] = single_detail::entry_of(k3);
+  for (; mask; mask = clear_first(mask)) {
+    const int i = first_bit(mask);
+    stack[sp++] = {node.child[i], tn[i]};
+    single_detail::prefetch_child<W>(nodes, blocks, node.child[i]);
+  }
+  single_detail::sort_far_to_near(base, stack + sp);
+  cur = stack[--sp].ref;
+  return TracePass::running;
+}
+
 /// One step of a traversal pass: visits `cur` (a node: its children hit are pushed onto stack[0, sp) or descended
 /// into; a leaf: its blocks are intersected, merging hits into `best` and lowering `tfar`, the inclusive culling
 /// bound), then sets `cur` to the next entry to visit. Returns running, or how the pass ended. `tri`: the lazy
@@ -138,123 +264,8 @@ template <int W, bool AnyHit, bool Robust, bool Careful, class Tri>
   if (ChildRef::is_inner(cur)) [[likely]] {
     const WideNode<W>& node = nodes[ChildRef::node_index(cur)];
     vfloat<W> tnear;
-    std::uint32_t mask = intersect_node<W, Robust>(node, nr, tfar, tnear);
-    if (mask != 0) {
-      const int first = first_bit(mask);
-      mask = clear_first(mask);
-      if (mask == 0) {  // one child: descend without touching the stack
-        cur = node.child[first];
-        return TracePass::running;
-      }
-      if (sp + W > stack_capacity<W>) return TracePass::stack_overflow;
-      alignas(64) float tn[W];
-      store<W>(tn, tnear);
-      const int second = first_bit(mask);
-      mask = clear_first(mask);
-      if (mask == 0) {  // two children: descend into the nearer (any hit: the farther), push the other
-        // Without a branch (which entry is nearer is a coin toss on incoherent rays): masks select the pair.
-        const float t_a = tn[first], t_b = tn[second];
-        const std::uint32_t c_a = node.child[first], c_b = node.child[second];
-        // Both children start loading now, before the compare picks the one to descend into.
-        single_detail::prefetch_child<W>(nodes, blocks, c_a);
-        single_detail::prefetch_child<W>(nodes, blocks, c_b);
-        const bool swap = AnyHit ? t_b > t_a : t_b < t_a;
-        const std::uint32_t m = 0u - static_cast<std::uint32_t>(swap);
-        const std::uint32_t c_next = c_a ^ ((c_a ^ c_b) & m), c_later = c_next ^ c_a ^ c_b;
-        const std::uint32_t ta_bits = std::bit_cast<std::uint32_t>(t_a), tb_bits = std::bit_cast<std::uint32_t>(t_b);
-        const float t_later = std::bit_cast<float>(tb_bits ^ ((ta_bits ^ tb_bits) & m));
-        stack[sp++] = {c_later, t_later};
-        cur = c_next;
-        return TracePass::running;
-      }
-      if constexpr (AnyHit) {
-        // Three or more: descend into the farthest, push the others unsorted (sorting them costs more time
-        // than the order saves on random rays; the farthest first is what pays on shadow rays). Three and four:
-        // the farthest by compare-exchanges on packed (t, ref) keys (no reduction on the critical path).
-        const int third = first_bit(mask);
-        const std::uint32_t rest = clear_first(mask);
-        if (rest == 0 || clear_first(rest) == 0) {
-          std::uint64_t s0 = single_detail::entry_key(node.child[first], tn[first]);
-          std::uint64_t s1 = single_detail::entry_key(node.child[second], tn[second]);
-          std::uint64_t s2 = single_detail::entry_key(node.child[third], tn[third]);
-          single_detail::prefetch_child<W>(nodes, blocks, node.child[first]);
-          single_detail::prefetch_child<W>(nodes, blocks, node.child[second]);
-          single_detail::prefetch_child<W>(nodes, blocks, node.child[third]);
-          single_detail::compare_exchange(s0, s1);
-          single_detail::compare_exchange(s0, s2);
-          if (rest != 0) {
-            const int fourth = first_bit(rest);
-            std::uint64_t s3 = single_detail::entry_key(node.child[fourth], tn[fourth]);
-            single_detail::prefetch_child<W>(nodes, blocks, node.child[fourth]);
-            single_detail::compare_exchange(s0, s3);
-            stack[sp++] = single_detail::entry_of(s3);
-          }
-          stack[sp++] = single_detail::entry_of(s1);
-          stack[sp++] = single_detail::entry_of(s2);
-          cur = static_cast<std::uint32_t>(s0);
-          return TracePass::running;
-        }
-        const std::uint32_t hit = (1u << first) | (1u << second) | mask;
-        const int far = single_detail::farthest_lane<W>(tnear, hit);
-        for (std::uint32_t m = hit & ~(1u << far); m; m = clear_first(m)) {
-          const int i = first_bit(m);
-          stack[sp++] = {node.child[i], tn[i]};
-          single_detail::prefetch_child<W>(nodes, blocks, node.child[i]);
-        }
-        cur = node.child[far];
-        return TracePass::running;
-      }
-      // Three or more: sort by entry distance, nearest on top. Three and four (nearly all such nodes) by
-      // branch-free compare-exchange networks on packed keys (single_detail::entry_key), more by insertion.
-      const int third = first_bit(mask);
-      mask = clear_first(mask);
-      const std::uint64_t k0 = single_detail::entry_key(node.child[first], tn[first]);
-      const std::uint64_t k1 = single_detail::entry_key(node.child[second], tn[second]);
-      const std::uint64_t k2 = single_detail::entry_key(node.child[third], tn[third]);
-      single_detail::prefetch_child<W>(nodes, blocks, node.child[first]);
-      single_detail::prefetch_child<W>(nodes, blocks, node.child[second]);
-      single_detail::prefetch_child<W>(nodes, blocks, node.child[third]);
-      if (mask == 0) {
-        std::uint64_t s[3] = {k0, k1, k2};
-        single_detail::compare_exchange(s[0], s[1]);
-        single_detail::compare_exchange(s[1], s[2]);
-        single_detail::compare_exchange(s[0], s[1]);
-        stack[sp++] = single_detail::entry_of(s[0]);
-        stack[sp++] = single_detail::entry_of(s[1]);
-        cur = single_detail::entry_of(s[2]).ref;
-        return TracePass::running;
-      }
-      const int fourth = first_bit(mask);
-      mask = clear_first(mask);
-      const std::uint64_t k3 = single_detail::entry_key(node.child[fourth], tn[fourth]);
-      single_detail::prefetch_child<W>(nodes, blocks, node.child[fourth]);
-      if (mask == 0) {
-        std::uint64_t s[4] = {k0, k1, k2, k3};
-        single_detail::compare_exchange(s[0], s[1]);
-        single_detail::compare_exchange(s[2], s[3]);
-        single_detail::compare_exchange(s[0], s[2]);
-        single_detail::compare_exchange(s[1], s[3]);
-        single_detail::compare_exchange(s[1], s[2]);
-        stack[sp++] = single_detail::entry_of(s[0]);
-        stack[sp++] = single_detail::entry_of(s[1]);
-        stack[sp++] = single_detail::entry_of(s[2]);
-        cur = single_detail::entry_of(s[3]).ref;
-        return TracePass::running;
-      }
-      StackEntry* base = stack + sp;
-      stack[sp++] = single_detail::entry_of(k0);
-      stack[sp++] = single_detail::entry_of(k1);
-      stack[sp++] = single_detail::entry_of(k2);
-      stack[sp++] = single_detail::entry_of(k3);
-      for (; mask; mask = clear_first(mask)) {
-        const int i = first_bit(mask);
-        stack[sp++] = {node.child[i], tn[i]};
-        single_detail::prefetch_child<W>(nodes, blocks, node.child[i]);
-      }
-      single_detail::sort_far_to_near(base, stack + sp);
-      cur = stack[--sp].ref;
-      return TracePass::running;
-    }
+    const std::uint32_t mask = intersect_node<W, Robust>(node, nr, tfar, tnear);
+    if (mask != 0) return trace1_descend<W, AnyHit>(nodes, blocks, node, mask, tnear, stack, sp, cur);
   } else {
     // Leaf: its triangle blocks, W triangles at a time.
     const std::uint32_t first = ChildRef::first_block(cur), count = ChildRef::block_count(cur);
