@@ -1,5 +1,7 @@
-// BvhScene<W> ray queries: single rays (ray_single.hpp) and TBB-parallel batches choosing single-ray or packet
-// kernels (ray_packet.hpp). Every kernel returns, ray by ray, bitwise the answer of intersect_reference.
+// BvhScene<W> ray batches: TBB-parallel, choosing the one-at-a-time single-ray loop (ray_single_kernels.cpp, which
+// also holds the one-ray queries), the interleaved single-ray loop (ray_interleaved.hpp) or packet kernels
+// (ray_packet.hpp). Every kernel returns, ray by ray, bitwise the answer of
+// intersect_reference.
 #include <algorithm>
 #include <cmath>
 
@@ -7,39 +9,12 @@
 
 #include "build/executor.hpp"
 #include "bvh/bvh_scene.hpp"
-#include "query/ray_batch1.hpp"
 #include "query/ray_interleaved.hpp"
 #include "query/ray_packet.hpp"
-#include "query/ray_single.hpp"
+#include "query/ray_single_kernels.hpp"
 
 namespace mq::detail {
 namespace {
-
-/// Closest hit of one ray with the single-ray kernel; false when the tree is too deep for its stack.
-template <int W>
-bool closest1(const BvhArrays<W>& bvh, const Ray& ray, Hit& hit) {
-  hit = Hit{};
-  const NodeRay n = make_node_ray<W>(ray);  // validity checked once, before any traversal
-  if (!n.valid || bvh.nodes.empty()) return true;
-  LazyWatertightRay<W> w(ray);
-  if (n.robust) return trace1<W, false, true>(bvh, NodeRayV<W>(n, std::true_type{}), w, ChildRef::make_inner(0), hit);
-  return trace1<W, false, false>(bvh, NodeRayV<W>(n, std::false_type{}), w, ChildRef::make_inner(0), hit);
-}
-
-/// Any hit of one ray; false when the tree is too deep for its stack.
-template <int W>
-bool any1(const BvhArrays<W>& bvh, const Ray& ray, bool& occluded) {
-  occluded = false;
-  const NodeRay n = make_node_ray<W>(ray);
-  if (!n.valid || bvh.nodes.empty()) return true;
-  LazyWatertightRay<W> w(ray);
-  Hit hit;
-  const bool complete =
-      n.robust ? trace1<W, true, true>(bvh, NodeRayV<W>(n, std::true_type{}), w, ChildRef::make_inner(0), hit)
-               : trace1<W, true, false>(bvh, NodeRayV<W>(n, std::false_type{}), w, ChildRef::make_inner(0), hit);
-  occluded = hit.is_hit();
-  return complete;
-}
 
 /// The packet size a batch runs with (1 = single-ray kernel). Automatic: packets of 16 when a sample of the
 /// batch looks coherent (batch_looks_coherent), else single rays.
@@ -137,20 +112,6 @@ bool batch_looks_coherent(std::span<const Ray> rays) {
 }
 
 template <int W>
-Hit BvhScene<W>::intersect(const Ray& ray) const {
-  Hit hit;
-  if (!closest1<W>(arrays_, ray, hit)) return intersect_reference(ray);
-  return hit;
-}
-
-template <int W>
-bool BvhScene<W>::occluded(const Ray& ray) const {
-  bool occ = false;
-  if (!any1<W>(arrays_, ray, occ)) return occluded_reference(ray);
-  return occ;
-}
-
-template <int W>
 void BvhScene<W>::intersect(std::span<const Ray> rays, std::span<Hit> hits, const QueryOptions& options) const {
   const std::size_t P = packet_size(options.kernel, rays);
   const std::size_t groups = (rays.size() + P - 1) / P;
@@ -163,12 +124,7 @@ void BvhScene<W>::intersect(std::span<const Ray> rays, std::span<Hit> hits, cons
             [&](std::size_t i) { hits[i] = intersect(rays[i]); });
         return;
       }
-      if (P == 1) {
-        trace_batch1<W, false>(
-            arrays_, rays.data(), begin, end, [&](std::size_t i, const Hit& h) { hits[i] = h; },
-            [&](std::size_t i) { hits[i] = intersect(rays[i]); });
-        return;
-      }
+      if (P == 1) return intersect_single_rays<W>(*this, rays, hits, begin, end);
       packet_detail::LazyRootBox root;  // per task: made by its first packet that reaches the tree
       for (std::size_t g = begin; g < end; ++g) {
         const std::size_t first = g * P, count = std::min(P, rays.size() - first);
@@ -196,12 +152,7 @@ void BvhScene<W>::occluded(std::span<const Ray> rays, std::span<std::uint8_t> ou
             [&](std::size_t i) { out[i] = occluded(rays[i]) ? 1 : 0; });
         return;
       }
-      if (P == 1) {
-        trace_batch1<W, true>(
-            arrays_, rays.data(), begin, end, [&](std::size_t i, const Hit& h) { out[i] = h.is_hit() ? 1 : 0; },
-            [&](std::size_t i) { out[i] = occluded(rays[i]) ? 1 : 0; });
-        return;
-      }
+      if (P == 1) return occluded_single_rays<W>(*this, rays, out, begin, end);
       packet_detail::LazyRootBox root;  // per task: made by its first packet that reaches the tree
       for (std::size_t g = begin; g < end; ++g) {
         const std::size_t first = g * P, count = std::min(P, rays.size() - first);
@@ -215,12 +166,8 @@ void BvhScene<W>::occluded(std::span<const Ray> rays, std::span<std::uint8_t> ou
   });
 }
 
-template Hit BvhScene<4>::intersect(const Ray&) const;
-template bool BvhScene<4>::occluded(const Ray&) const;
 template void BvhScene<4>::intersect(std::span<const Ray>, std::span<Hit>, const QueryOptions&) const;
 template void BvhScene<4>::occluded(std::span<const Ray>, std::span<std::uint8_t>, const QueryOptions&) const;
-template Hit BvhScene<8>::intersect(const Ray&) const;
-template bool BvhScene<8>::occluded(const Ray&) const;
 template void BvhScene<8>::intersect(std::span<const Ray>, std::span<Hit>, const QueryOptions&) const;
 template void BvhScene<8>::occluded(std::span<const Ray>, std::span<std::uint8_t>, const QueryOptions&) const;
 
