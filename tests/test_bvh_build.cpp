@@ -8,13 +8,14 @@
 #include <cstring>
 #include <limits>
 #include <string>
-#include <type_traits>
 #include <vector>
 
 #include "bvh/bvh_scene.hpp"
 #include "support/scenes.hpp"
+#include "support/width.hpp"
 
 using namespace mq;
+using mq::test::Width;
 using detail::BvhScene;
 using detail::ChildRef;
 using detail::TriangleBlock;
@@ -200,8 +201,7 @@ bool same_tree(const BvhScene<W>& x, const BvhScene<W>& y) {
 
 }  // namespace
 
-TEST_CASE_TEMPLATE("bvh build: structural invariants on the standard scenes", WT, std::integral_constant<int, 4>,
-                   std::integral_constant<int, 8>) {
+TEST_CASE_TEMPLATE("bvh build: structural invariants on the standard scenes", WT, Width<4>, Width<8>) {
   constexpr int W = WT::value;
   for (const auto& [name, mesh] : test::standard_meshes(true)) {
     CAPTURE(name);
@@ -210,7 +210,7 @@ TEST_CASE_TEMPLATE("bvh build: structural invariants on the standard scenes", WT
 }
 
 TEST_CASE_TEMPLATE("bvh build: big scenes (splits planned from samples) keep exact, tight bounds", WT,
-                   std::integral_constant<int, 4>, std::integral_constant<int, 8>) {
+                   Width<4>, Width<8>) {
   constexpr int W = WT::value;
   check_tree<W>(test::random_soup(31, 120000, 1.0f, {}, 0.02f));
   check_tree<W>(test::sphere(150, 150, 1.0f, {}, 0.0f, 4));
@@ -219,8 +219,7 @@ TEST_CASE_TEMPLATE("bvh build: big scenes (splits planned from samples) keep exa
   check_tree<W>(test::random_soup(32, 40000, 1.0f, {1e5f, 0, 0}, 0.5f), few_bins);
 }
 
-TEST_CASE_TEMPLATE("bvh build: options (bins, leaf sizes, costs)", WT, std::integral_constant<int, 4>,
-                   std::integral_constant<int, 8>) {
+TEST_CASE_TEMPLATE("bvh build: options (bins, leaf sizes, costs)", WT, Width<4>, Width<8>) {
   constexpr int W = WT::value;
   const Mesh soup = test::random_soup(11, 3000);
   for (int bins : {2, 3, 16, 32})
@@ -245,8 +244,7 @@ TEST_CASE_TEMPLATE("bvh build: options (bins, leaf sizes, costs)", WT, std::inte
   CHECK(scene->stats().leaf_size_histogram.size() == 65);
 }
 
-TEST_CASE_TEMPLATE("bvh build: fast (Morton-order) builds keep every invariant", WT, std::integral_constant<int, 4>,
-                   std::integral_constant<int, 8>) {
+TEST_CASE_TEMPLATE("bvh build: fast (Morton-order) builds keep every invariant", WT, Width<4>, Width<8>) {
   constexpr int W = WT::value;
   BuildOptions fast;
   fast.quality = BuildQuality::fast;
@@ -283,7 +281,7 @@ TEST_CASE("bvh build: quality names and validation") {
   CHECK_THROWS_AS(bad.validate(), Error);
 }
 
-TEST_CASE_TEMPLATE("bvh build: tiny scenes", WT, std::integral_constant<int, 4>, std::integral_constant<int, 8>) {
+TEST_CASE_TEMPLATE("bvh build: tiny scenes", WT, Width<4>, Width<8>) {
   constexpr int W = WT::value;
   // Empty: no nodes, queries miss.
   const auto empty = build_bvh<W>(Mesh{});
@@ -305,8 +303,7 @@ TEST_CASE_TEMPLATE("bvh build: tiny scenes", WT, std::integral_constant<int, 4>,
   CHECK(build_bvh<W>(all_bad)->arrays().nodes.empty());
 }
 
-TEST_CASE_TEMPLATE("bvh build: degenerate and extreme scenes", WT, std::integral_constant<int, 4>,
-                   std::integral_constant<int, 8>) {
+TEST_CASE_TEMPLATE("bvh build: degenerate and extreme scenes", WT, Width<4>, Width<8>) {
   constexpr int W = WT::value;
   // Identical centroids: bounded depth via the median fallback.
   const auto dup = build_bvh<W>(test::duplicates(100000));
@@ -333,8 +330,7 @@ TEST_CASE_TEMPLATE("bvh build: degenerate and extreme scenes", WT, std::integral
   check_tree<W>(Mesh::from_soup(chain));
 }
 
-TEST_CASE_TEMPLATE("bvh build: deterministic across thread counts and runs", WT, std::integral_constant<int, 4>,
-                   std::integral_constant<int, 8>) {
+TEST_CASE_TEMPLATE("bvh build: deterministic across thread counts and runs", WT, Width<4>, Width<8>) {
   constexpr int W = WT::value;
   // Large enough for parallel binning (>= 65536 references) and parallel subtree tasks.
   // Two clusters of very different extent: the root's two children are both big enough to be split side by side,
@@ -363,7 +359,7 @@ TEST_CASE_TEMPLATE("bvh build: deterministic across thread counts and runs", WT,
 }
 
 TEST_CASE_TEMPLATE("bvh build: deterministic with non-default options and more threads than cores", WT,
-                   std::integral_constant<int, 4>, std::integral_constant<int, 8>) {
+                   Width<4>, Width<8>) {
   constexpr int W = WT::value;
   // Small-range bucket counts (bins below and above small_range_bins), small and large leaves, and 3 or 5 threads
   // (oversubscribed on a small host: tasks are stolen in other orders).

@@ -4,13 +4,14 @@
 
 #include <cstring>
 #include <limits>
-#include <type_traits>
 #include <vector>
 
 #include "bvh/bvh_scene.hpp"
 #include "support/scenes.hpp"
+#include "support/width.hpp"
 
 using namespace mq;
+using mq::test::Width;
 using detail::BvhScene;
 
 namespace {
@@ -91,8 +92,7 @@ int compare_with_naive(const Mesh& mesh, const std::vector<Ray>& rays, const Bui
 
 }  // namespace
 
-TEST_CASE_TEMPLATE("bvh reference traversal agrees with naive on the standard scenes", WT,
-                   std::integral_constant<int, 4>, std::integral_constant<int, 8>) {
+TEST_CASE_TEMPLATE("bvh reference traversal agrees with naive on the standard scenes", WT, Width<4>, Width<8>) {
   constexpr int W = WT::value;
   std::uint64_t seed = 1;
   int scenes_with_hits = 0;
@@ -107,8 +107,7 @@ TEST_CASE_TEMPLATE("bvh reference traversal agrees with naive on the standard sc
   CHECK(scenes_with_hits >= 18);  // the rays do exercise hits
 }
 
-TEST_CASE_TEMPLATE("bvh reference traversal: options, large scenes and bad rays", WT, std::integral_constant<int, 4>,
-                   std::integral_constant<int, 8>) {
+TEST_CASE_TEMPLATE("bvh reference traversal: options, large scenes and bad rays", WT, Width<4>, Width<8>) {
   constexpr int W = WT::value;
   const Mesh soup = test::random_soup(31, 2000, 10.0f, {-3e4f, 1e5f, 7.0f});
   for (int leaf : {1, 5, 64}) {

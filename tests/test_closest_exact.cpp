@@ -15,16 +15,13 @@
 #include "simd/point_triangle_exact.hpp"
 #include "support/hard_triangles.hpp"
 #include "support/scenes.hpp"
+#include "support/width.hpp"
 
 namespace {
 
 using namespace mq::detail;
+using mq::test::Width;
 using mq::test::set_lane;
-
-template <int N>
-struct Width {
-  static constexpr int value = N;
-};
 
 bool same_bits(double a, double b) { return std::memcmp(&a, &b, sizeof a) == 0; }
 

@@ -18,16 +18,13 @@
 #include "meshquery/meshquery.hpp"
 #include "query/closest_frames.hpp"
 #include "support/scenes.hpp"
+#include "support/width.hpp"
 
 namespace {
 
 using namespace mq;
 using namespace mq::detail;
-
-template <int N>
-struct Width {
-  static constexpr int value = N;
-};
+using mq::test::Width;
 
 template <int W>
 const BvhScene<W>& bvh_of(const Scene& s) {

@@ -14,17 +14,14 @@
 #include "query/closest_lanes.hpp"
 #include "support/hard_triangles.hpp"
 #include "support/scenes.hpp"
+#include "support/width.hpp"
 
 namespace {
 
 using namespace mq::detail;
+using mq::test::Width;
 using mq::test::max_abs;
 using mq::test::set_lane;
-
-template <int N>
-struct Width {
-  static constexpr int value = N;
-};
 
 /// Checks every lane of blk against the reference at p; returns the largest overestimate as a fraction of the slack.
 template <int W>

@@ -9,15 +9,12 @@
 
 #include "meshquery/meshquery.hpp"
 #include "support/scenes.hpp"
+#include "support/width.hpp"
 
 namespace {
 
 using namespace mq;
-
-template <int N>
-struct Width {
-  static constexpr int value = N;
-};
+using mq::test::Width;
 
 Scene build_bvh(const Mesh& mesh, int width) {
   return Scene::build(mesh, BuildOptions{.structure = Structure::bvh, .width = width});

@@ -20,17 +20,14 @@
 #include "simd/point_triangle_distance.hpp"
 #include "support/hard_triangles.hpp"
 #include "support/scenes.hpp"
+#include "support/width.hpp"
 
 namespace {
 
 using namespace mq::detail;
+using mq::test::Width;
 using mq::test::max_abs;
 using mq::test::set_lane;
-
-template <int N>
-struct Width {
-  static constexpr int value = N;
-};
 
 }  // namespace
 

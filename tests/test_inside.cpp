@@ -7,10 +7,12 @@
 
 #include "meshquery/meshquery.hpp"
 #include "support/scenes.hpp"
+#include "support/width.hpp"
 
 namespace {
 
 using namespace mq;
+using mq::test::Width;
 
 std::vector<BuildOptions> structures() {
   return {BuildOptions{.structure = Structure::naive}, BuildOptions{.structure = Structure::bbox},
@@ -102,7 +104,6 @@ TEST_CASE("inside: orientation, open meshes and bad input") {
 // ---- the hierarchical winding number of BVH scenes against the exact O(N) sum, point by point ----
 
 #include <thread>
-#include <type_traits>
 
 #include "bvh/bvh_scene.hpp"
 #include "query/winding_number.hpp"
@@ -178,8 +179,7 @@ const detail::BvhScene<W>& bvh_of(const Scene& s) {
 
 }  // namespace
 
-TEST_CASE_TEMPLATE("inside: the far-field error bound holds point by point", WT, std::integral_constant<int, 4>,
-                   std::integral_constant<int, 8>) {
+TEST_CASE_TEMPLATE("inside: the far-field error bound holds point by point", WT, Width<4>, Width<8>) {
   constexpr int W = WT::value;
   std::uint64_t seed = 100;
   for (const test::NamedMesh& nm : winding_meshes()) {
@@ -202,8 +202,7 @@ TEST_CASE_TEMPLATE("inside: the far-field error bound holds point by point", WT,
   }
 }
 
-TEST_CASE_TEMPLATE("inside: BVH contains equals the exact sum point by point", WT, std::integral_constant<int, 4>,
-                   std::integral_constant<int, 8>) {
+TEST_CASE_TEMPLATE("inside: BVH contains equals the exact sum point by point", WT, Width<4>, Width<8>) {
   constexpr int W = WT::value;
   std::uint64_t seed = 200;
   for (const test::NamedMesh& nm : winding_meshes()) {

@@ -18,6 +18,9 @@
 #include "meshquery/meshquery.hpp"
 #include "support/scenes.hpp"
 #include "support/scratch.hpp"
+#include "support/width.hpp"
+
+using mq::test::Width;
 
 namespace {
 
@@ -205,8 +208,7 @@ bool same_bytes(std::span<const T> a, std::span<const T> b) {
 
 }  // namespace
 
-TEST_CASE_TEMPLATE("io: save -> load is bitwise identical (mmap, memory, bytes)", T, std::integral_constant<int, 4>,
-                   std::integral_constant<int, 8>) {
+TEST_CASE_TEMPLATE("io: save -> load is bitwise identical (mmap, memory, bytes)", T, Width<4>, Width<8>) {
   constexpr int W = T::value;
   const mq::Mesh mesh = mq::test::random_soup(7, 300);
   const mq::Scene original = hand_scene<W>(mesh);

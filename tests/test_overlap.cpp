@@ -12,15 +12,12 @@
 #include "query/overlap_connectivity.hpp"
 #include "query/overlap_plane_filter.hpp"
 #include "support/scenes.hpp"
+#include "support/width.hpp"
 
 namespace {
 
 using namespace mq;
-
-template <int N>
-struct Width {
-  static constexpr int value = N;
-};
+using mq::test::Width;
 
 Scene bvh(const Mesh& m, int width) { return Scene::build(m, BuildOptions{.structure = Structure::bvh, .width = width}); }
 

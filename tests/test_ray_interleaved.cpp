@@ -9,15 +9,12 @@
 #include "bvh/bvh_scene.hpp"
 #include "query/ray_batch1.hpp"
 #include "query/ray_interleaved.hpp"
+#include "support/width.hpp"
 
 using namespace mq;
+using mq::test::Width;
 
 namespace {
-
-template <int N>
-struct Width {
-  static constexpr int W = N;
-};
 
 /// A chain of `depth` nodes whose W child boxes all equal [-2, 2]^3: one lane links to the next node, the others
 /// are leaves sharing one block with one triangle (prim 0, in the plane z = 0). With equal entry distances the
@@ -80,7 +77,7 @@ KernelRun run_kernel(const Scene& scene, const std::vector<Ray>& rays, bool any_
 
 TEST_CASE_TEMPLATE("interleaved ray kernel: a tree deeper than the stacks goes to the per-ray kernel", T, Width<4>,
                    Width<8>) {
-  constexpr int W = T::W;
+  constexpr int W = T::value;
   // Oblique rays (the fast box form) through the triangle, and one beside it.
   std::vector<Ray> rays;
   for (int i = 0; i < 5; ++i) rays.push_back({{0.05f * i, 0.02f, -5.0f}, {0.01f, 0.02f, 1.0f}});
@@ -114,7 +111,7 @@ TEST_CASE_TEMPLATE("interleaved ray kernel: a tree deeper than the stacks goes t
 
 TEST_CASE_TEMPLATE("one-at-a-time ray batch kernel: deep trees and robust-form rays go to the per-ray kernel", T,
                    Width<4>, Width<8>) {
-  constexpr int W = T::W;
+  constexpr int W = T::value;
   // Oblique rays (the fast box form) through the triangle, one beside it, and one axis-parallel ray through it
   // (a zero direction component: the robust box form, which this kernel leaves to the per-ray kernel).
   std::vector<Ray> rays;

@@ -17,15 +17,12 @@
 #include "query/ray_interleaved.hpp"
 #include "query/ray_node_test.hpp"
 #include "support/scenes.hpp"
+#include "support/width.hpp"
 
 using namespace mq;
+using mq::test::Width;
 
 namespace {
-
-template <int N>
-struct Width {
-  static constexpr int W = N;
-};
 
 /// Brute force: the scalar watertight test on every triangle; the smallest t wins, then the smallest prim id.
 Hit brute_force(const Mesh& mesh, const Ray& ray) {
@@ -196,20 +193,21 @@ TEST_CASE_TEMPLATE("ray kernels: coherent camera tiles (frustum-ordered packet t
   for (const Vec3 center : {Vec3{0, 0, 0}, Vec3{1e5f, -2e4f, 3e4f}}) {
     CAPTURE(center.x);
     const Mesh mesh = test::sphere(40, 64, 1.0f, center, 0.1f, 5);
-    const Scene scene = build_bvh<T::W>(mesh);
+    const Scene scene = build_bvh<T::value>(mesh);
     for (const Vec3 eye : {Vec3{0.1f, 0.2f, 4.0f}, Vec3{3.0f, 2.9f, 0.3f}, Vec3{-2.0f, 2.0f, -2.0f}}) {
-      check_all_kernels<T::W>(scene, tiled_camera(center + eye, center, 32, 0.45f));
-      check_all_kernels<T::W>(scene, tiled_camera(center + eye, center, 32, 0.45f, length(eye)));
+      check_all_kernels<T::value>(scene, tiled_camera(center + eye, center, 32, 0.45f));
+      check_all_kernels<T::value>(scene, tiled_camera(center + eye, center, 32, 0.45f, length(eye)));
     }
     // The eye inside the closed mesh: every ray hits.
-    check_all_kernels<T::W>(scene, tiled_camera(center + Vec3{0.1f, 0.0f, 0.2f}, center + Vec3{1, 1, 1}, 32, 1.2f),
-                            {.all_hit = true});
+    check_all_kernels<T::value>(scene,
+                                tiled_camera(center + Vec3{0.1f, 0.0f, 0.2f}, center + Vec3{1, 1, 1}, 32, 1.2f),
+                                {.all_hit = true});
   }
   // A random soup: many overlapping leaves per tile.
   const Mesh soup = test::random_soup(4, 3000);
   const Aabb box = test::bounds(soup);
   const Vec3 c = (box.lo + box.hi) * 0.5f, e = box.extent();
-  check_all_kernels<T::W>(build_bvh<T::W>(soup), tiled_camera(c + e * 1.5f, c, 48, 0.4f));
+  check_all_kernels<T::value>(build_bvh<T::value>(soup), tiled_camera(c + e * 1.5f, c, 48, 0.4f));
 }
 
 TEST_CASE_TEMPLATE("ray kernels: coherent tiles whose rays part ways (one or two rays left in a subtree)", T,
@@ -218,20 +216,20 @@ TEST_CASE_TEMPLATE("ray kernels: coherent tiles whose rays part ways (one or two
   // subtrees below the top levels are entered by one or two rays of the packet, which the closest-hit coherent
   // traversal keeps in the packet (no switch to single rays).
   const Mesh mesh = test::sphere(120, 192, 1.0f, {}, 0.05f, 11);
-  const Scene scene = build_bvh<T::W>(mesh);
+  const Scene scene = build_bvh<T::value>(mesh);
   for (const Vec3 eye : {Vec3{0.1f, 0.2f, 4.0f}, Vec3{2.5f, -2.4f, 1.0f}}) {
-    check_all_kernels<T::W>(scene, tiled_camera(eye, {}, 16, 0.3f));
-    check_all_kernels<T::W>(scene, tiled_camera(eye, {}, 16, 0.3f, length(eye)));
+    check_all_kernels<T::value>(scene, tiled_camera(eye, {}, 16, 0.3f));
+    check_all_kernels<T::value>(scene, tiled_camera(eye, {}, 16, 0.3f, length(eye)));
   }
 }
 
 TEST_CASE_TEMPLATE("ray kernels: random and camera rays on random soups", T, Width<4>, Width<8>) {
   for (std::uint64_t seed : {1u, 2u, 3u}) {
     const Mesh mesh = test::random_soup(seed, 1500 * seed);
-    const Scene scene = build_bvh<T::W>(mesh);
+    const Scene scene = build_bvh<T::value>(mesh);
     const Aabb box = test::bounds(mesh);
-    check_all_kernels<T::W>(scene, test::random_rays(seed, 1500, box));
-    check_all_kernels<T::W>(scene, test::camera_rays(box, 48, 32));
+    check_all_kernels<T::value>(scene, test::random_rays(seed, 1500, box));
+    check_all_kernels<T::value>(scene, test::camera_rays(box, 48, 32));
   }
 }
 
@@ -247,8 +245,8 @@ TEST_CASE_TEMPLATE("ray kernels: closed spheres, rays at vertices and edges neve
     CAPTURE(c.radius);
     CAPTURE(c.center.x);
     const Mesh mesh = test::sphere(12, 20, c.radius, c.center, 0.1f, 7);
-    const Scene scene = build_bvh<T::W>(mesh);
-    check_all_kernels<T::W>(scene, aimed_rays(mesh, c.center), {.all_hit = true});
+    const Scene scene = build_bvh<T::value>(mesh);
+    check_all_kernels<T::value>(scene, aimed_rays(mesh, c.center), {.all_hit = true});
     // Random directions from the centre and from random inside points.
     test::Rng rng(11);
     std::vector<Ray> rays;
@@ -256,7 +254,7 @@ TEST_CASE_TEMPLATE("ray kernels: closed spheres, rays at vertices and edges neve
       const Vec3 o = c.center + rng.direction() * (0.3f * c.radius * static_cast<float>(rng.uniform()));
       rays.push_back({i % 2 ? c.center : o, rng.direction()});
     }
-    check_all_kernels<T::W>(scene, rays, {.all_hit = true});
+    check_all_kernels<T::value>(scene, rays, {.all_hit = true});
   }
 }
 
@@ -264,7 +262,7 @@ TEST_CASE_TEMPLATE("ray kernels: axis-parallel rays through grid vertices and ed
   // Vertices at integer coordinates: rays with zero direction components pass exactly through vertices, edges
   // and box planes (the robust box-test form).
   const Mesh mesh = test::grid(8, 8, 8.0f);
-  const Scene scene = build_bvh<T::W>(mesh);
+  const Scene scene = build_bvh<T::value>(mesh);
   std::vector<Ray> rays;
   for (int y = 0; y <= 16; ++y)
     for (int x = 0; x <= 16; ++x) {
@@ -273,7 +271,7 @@ TEST_CASE_TEMPLATE("ray kernels: axis-parallel rays through grid vertices and ed
       rays.push_back({o, {0.0f, 0.0f, -2.5f}, 0.0f, 0.3f});  // the plane is at t = 0.4 > tmax: misses
       rays.push_back({{o.x, o.y, 0.0f}, {1.0f, 0.0f, 0.0f}});  // in the plane: coplanar, never hits
     }
-  const std::vector<Hit> ref = check_all_kernels<T::W>(scene, rays);
+  const std::vector<Hit> ref = check_all_kernels<T::value>(scene, rays);
   int interior_hits = 0, interior = 0;
   for (std::size_t i = 0; i < rays.size(); i += 3) {
     const Vec3 o = rays[i].origin;
@@ -292,7 +290,7 @@ TEST_CASE_TEMPLATE("ray kernels: shadow rays from surface points to a light (any
   // equal the brute force, including rays whose origin lies on the triangle (t = 0 hits).
   const Mesh meshes[] = {test::sphere(16, 24, 1.0f, {}, 0.1f, 3), test::random_soup(5, 400, 2.0f)};
   for (const Mesh& mesh : meshes) {
-    const Scene scene = build_bvh<T::W>(mesh);
+    const Scene scene = build_bvh<T::value>(mesh);
     const Aabb b = test::bounds(mesh);
     const Vec3 e = b.hi - b.lo;
     const Vec3 light{b.lo.x + 0.3f * e.x, b.hi.y + 1.5f * e.y, b.lo.z + 0.6f * e.z};
@@ -312,13 +310,13 @@ TEST_CASE_TEMPLATE("ray kernels: shadow rays from surface points to a light (any
       rays.push_back({o, light - o, 0.0f, 1.0f});
       rays.push_back({p, light - p, 0.0f, 1.0f});  // on the surface: hits its own triangle at t ~ 0
     }
-    check_all_kernels<T::W>(scene, rays);
+    check_all_kernels<T::value>(scene, rays);
   }
 }
 
 TEST_CASE_TEMPLATE("ray kernels: hits exactly at tmin and tmax, rays starting on the surface", T, Width<4>, Width<8>) {
   const Mesh mesh = test::sphere(16, 24, 1.0f, {}, 0.05f, 3);
-  const Scene scene = build_bvh<T::W>(mesh);
+  const Scene scene = build_bvh<T::value>(mesh);
   const std::vector<Ray> base = test::camera_rays(test::bounds(mesh), 32, 24);
   std::vector<Hit> first(base.size());
   scene.intersect(base, first, {Kernel::single, 1});
@@ -335,7 +333,7 @@ TEST_CASE_TEMPLATE("ray kernels: hits exactly at tmin and tmax, rays starting on
     Ray s{r.origin + r.direction * first[i].t, r.direction};  // starting on (near) the surface
     rays.push_back(s);
   }
-  const std::vector<Hit> ref = check_all_kernels<T::W>(scene, rays);
+  const std::vector<Hit> ref = check_all_kernels<T::value>(scene, rays);
   for (std::size_t i = 0; i < rays.size(); i += 4) {
     CHECK(ref[i].is_hit());
     CHECK(ref[i + 1].is_hit());
@@ -346,7 +344,7 @@ TEST_CASE_TEMPLATE("ray kernels: hits exactly at tmin and tmax, rays starting on
 
 TEST_CASE_TEMPLATE("ray kernels: invalid rays miss, also mixed into packets", T, Width<4>, Width<8>) {
   const Mesh mesh = test::sphere(10, 16, 1.0f);
-  const Scene scene = build_bvh<T::W>(mesh);
+  const Scene scene = build_bvh<T::value>(mesh);
   const float nan = std::numeric_limits<float>::quiet_NaN();
   std::vector<Ray> rays = test::camera_rays(test::bounds(mesh), 16, 16);
   const std::vector<Ray> good = rays;
@@ -367,7 +365,7 @@ TEST_CASE_TEMPLATE("ray kernels: invalid rays miss, also mixed into packets", T,
   }
   // Axis-parallel and denormal-component directions (robust box form) inside coherent packets.
   for (std::size_t i = 1; i < rays.size(); i += 7) rays[i].direction.x = (i % 2) ? 0.0f : 1e-41f;
-  const std::vector<Hit> ref = check_all_kernels<T::W>(scene, rays);
+  const std::vector<Hit> ref = check_all_kernels<T::value>(scene, rays);
   for (std::size_t i = 0; i < rays.size(); i += 3)
     if ((i / 3) % 10 != 8) CHECK(!ref[i].is_hit());
 }
@@ -377,7 +375,7 @@ TEST_CASE_TEMPLATE("ray kernels: negative tmin (hits behind the origin), also mi
   // The fast box form assumes tmin >= 0 (its widening is one multiply); a ray with tmin < 0 takes the robust form
   // and must still find hits at negative t, in every kernel. -0 is >= 0 and stays on the fast form.
   const Mesh mesh = test::sphere(12, 18, 1.0f, {}, 0.05f, 5);
-  const Scene scene = build_bvh<T::W>(mesh);
+  const Scene scene = build_bvh<T::value>(mesh);
   std::vector<Ray> rays = test::camera_rays(test::bounds(mesh), 16, 16);
   const std::vector<Ray> inner = test::random_rays(21, 200, Aabb{{-0.3f, -0.3f, -0.3f}, {0.3f, 0.3f, 0.3f}});
   rays.insert(rays.end(), inner.begin(), inner.end());
@@ -390,7 +388,7 @@ TEST_CASE_TEMPLATE("ray kernels: negative tmin (hits behind the origin), also mi
       default: break;                                                 // tmin = 0
     }
   }
-  const std::vector<Hit> ref = check_all_kernels<T::W>(scene, rays);
+  const std::vector<Hit> ref = check_all_kernels<T::value>(scene, rays);
   std::size_t behind = 0;
   for (const Hit& h : ref) behind += h.is_hit() && h.t < 0.0f;
   CHECK(behind > 0);
@@ -402,7 +400,7 @@ TEST_CASE_TEMPLATE("ray kernels: huge direction components (denormal 1/d), also 
   // a component beyond 2^126 (1/d denormal) takes the robust form. Scaling a whole direction does not move the hit
   // point; scaling one component by 2^127 makes the ray nearly axis-parallel.
   const Mesh mesh = test::sphere(12, 18, 1.0f, {}, 0.05f, 6);
-  const Scene scene = build_bvh<T::W>(mesh);
+  const Scene scene = build_bvh<T::value>(mesh);
   std::vector<Ray> rays = test::camera_rays(test::bounds(mesh), 16, 16);
   const std::vector<Ray> inner = test::random_rays(22, 200, Aabb{{-0.3f, -0.3f, -0.3f}, {0.3f, 0.3f, 0.3f}});
   rays.insert(rays.end(), inner.begin(), inner.end());
@@ -415,7 +413,7 @@ TEST_CASE_TEMPLATE("ray kernels: huge direction components (denormal 1/d), also 
       default: break;
     }
   }
-  check_all_kernels<T::W>(scene, rays);
+  check_all_kernels<T::value>(scene, rays);
 }
 
 TEST_CASE_TEMPLATE("ray kernels: hits near t = FLT_MAX (the watertight T overflows float), also in packets", T,
@@ -437,7 +435,7 @@ TEST_CASE_TEMPLATE("ray kernels: hits near t = FLT_MAX (the watertight T overflo
       const float e = 3e6f;
       corners.insert(corners.end(), {Vec3{p.x - e, p.y, p.z + e}, Vec3{p.x + e, p.y - e, p.z}, Vec3{p.x, p.y + e, p.z - e}});
     }
-    const Scene scene = build_bvh<T::W>(Mesh::from_soup(corners));
+    const Scene scene = build_bvh<T::value>(Mesh::from_soup(corners));
     std::vector<Ray> rays;
     for (int tile = 0; tile < tiles; ++tile) {
       const float bx = 2e6f * (u(rng) - 0.5f), by = 2e6f * (u(rng) - 0.5f);
@@ -447,7 +445,7 @@ TEST_CASE_TEMPLATE("ray kernels: hits near t = FLT_MAX (the watertight T overflo
         rays.push_back({o, d, 0.0f, inf});
       }
     }
-    const std::vector<Hit> ref = check_all_kernels<T::W>(scene, rays);
+    const std::vector<Hit> ref = check_all_kernels<T::value>(scene, rays);
     std::size_t hits = 0;
     for (const Hit& h : ref) hits += h.is_hit() && std::isfinite(h.t) ? 1 : 0;
     CHECK(hits > rays.size() / 4);  // real hits at t ~ 3e38, not only misses
@@ -460,10 +458,10 @@ TEST_CASE_TEMPLATE("ray kernels: tiny scenes and coincident triangles", T, Width
   const Aabb unit{{0, 0, 0}, {1, 1, 1}};
   for (std::size_t n : {0u, 1u, 3u, 7u, 200u}) {
     const Mesh mesh = n == 200 ? test::duplicates(n) : test::random_soup(5, n, 1.0f, {}, 0.5f);
-    const Scene scene = build_bvh<T::W>(mesh);
+    const Scene scene = build_bvh<T::value>(mesh);
     const Aabb box = n ? test::bounds(mesh) : unit;
-    check_all_kernels<T::W>(scene, test::random_rays(9, 300, box));
-    check_all_kernels<T::W>(scene, test::camera_rays(box, 16, 16));
+    check_all_kernels<T::value>(scene, test::random_rays(9, 300, box));
+    check_all_kernels<T::value>(scene, test::camera_rays(box, 16, 16));
   }
 }
 

@@ -7,13 +7,14 @@
 #include <bit>
 #include <cstdint>
 #include <random>
-#include <type_traits>
 #include <vector>
 
 #include "math/watertight.hpp"
 #include "query/ray_single_setup.hpp"
+#include "support/width.hpp"
 
 using namespace mq;
+using mq::test::Width;
 
 namespace {
 
@@ -45,8 +46,7 @@ std::vector<Ray> setup_rays() {
 
 }  // namespace
 
-TEST_CASE_TEMPLATE("branch-free watertight setup equals the scalar setup, bitwise", T, std::integral_constant<int, 4>,
-                   std::integral_constant<int, 8>) {
+TEST_CASE_TEMPLATE("branch-free watertight setup equals the scalar setup, bitwise", T, Width<4>, Width<8>) {
   constexpr int W = T::value;
   int checked = 0, wrong = 0;
   for (const Ray& r : setup_rays()) {

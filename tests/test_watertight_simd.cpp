@@ -12,15 +12,12 @@
 #include "math/watertight.hpp"
 #include "query/watertight_simd.hpp"
 #include "support/scenes.hpp"
+#include "support/width.hpp"
 
 using namespace mq;
+using mq::test::Width;
 
 namespace {
-
-template <int N>
-struct Width {
-  static constexpr int W = N;
-};
 
 bool same_bits(float a, float b) { return std::bit_cast<std::uint32_t>(a) == std::bit_cast<std::uint32_t>(b); }
 
@@ -110,14 +107,14 @@ TEST_CASE_TEMPLATE("watertight block test: lane by lane the scalar reference on 
     // A grid (shared vertices and edges, rays through them hit both neighbours) and a perturbed sphere.
     const Mesh grid = test::grid(4, 4, 4.0f * c.scale, c.offset);
     const Vec3 above = c.offset + Vec3{1.3f * c.scale, 2.1f * c.scale, 3.0f * c.scale};
-    CHECK(check_blocks<T::W>(grid, aimed_at(grid, above)) > 0);
+    CHECK(check_blocks<T::value>(grid, aimed_at(grid, above)) > 0);
     const Mesh ball = test::sphere(6, 8, c.scale, c.offset, 0.1f, 5);
-    CHECK(check_blocks<T::W>(ball, aimed_at(ball, c.offset)) > 0);
+    CHECK(check_blocks<T::value>(ball, aimed_at(ball, c.offset)) > 0);
     // Random rays through the sphere's box.
     test::Rng rng(3);
     std::vector<Ray> rays;
     for (int i = 0; i < 200; ++i) rays.push_back({rng.point_in(test::bounds(ball)), rng.direction()});
-    check_blocks<T::W>(ball, rays);
+    check_blocks<T::value>(ball, rays);
   }
 }
 
@@ -131,5 +128,5 @@ TEST_CASE_TEMPLATE("watertight block test: degenerate triangles and rays in thei
     rays.push_back({p + Vec3{-1, 0, 0}, {1, 0, 0}});  // in the plane
     rays.push_back({p + Vec3{0, 0, 1}, {0, 0, -1}});  // axis-parallel through a vertex
   }
-  check_blocks<T::W>(mesh, rays);
+  check_blocks<T::value>(mesh, rays);
 }
