@@ -521,3 +521,40 @@ TEST_CASE("import: the PLY inputs that hung and leaked in Assimp give clear erro
                        doctest::Contains("leak.ply: line 11: element 'vertex' row 1, property 'y': bad float value 'C'"),
                        mq::Error);
 }
+
+TEST_CASE("import: binary glTF whose lengths point past the file gives a clear error, not a huge allocation") {
+  auto import_bytes = [](const char* name, const std::string& bytes) {
+    return mq::import_mesh(write_file(name, bytes).string());
+  };
+  // The fuzzer's input: a 286-byte GLB whose header claims 604 bytes and whose JSON chunk claims 2^31 + 468 (Assimp
+  // allocated that much before reading).
+  const fs::path regressions = fs::path(__FILE__).parent_path() / "fuzz_regressions/mesh_import";
+  std::ifstream in(regressions / "glb_chunk_length_2gib.glb", std::ios::binary);
+  const std::string fuzzed((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  REQUIRE(fuzzed.size() > 1);
+  CHECK_THROWS_WITH_AS(import_bytes("huge.glb", fuzzed.substr(1)),
+                       doctest::Contains("huge.glb: bad binary glTF: header length 604 exceeds the file size 286"),
+                       mq::Error);
+  // By content, whatever the extension: the header's length, a chunk's length, a cut chunk header, version 1.
+  auto le32 = [](std::uint32_t v) {
+    return std::string{char(v & 0xFF), char(v >> 8 & 0xFF), char(v >> 16 & 0xFF), char(v >> 24 & 0xFF)};
+  };
+  const std::string json = R"({"asset":{"version":"2.0"}})";
+  const std::string chunk = le32(std::uint32_t(json.size())) + "JSON" + json;
+  CHECK_THROWS_WITH_AS(import_bytes("long.bin", "glTF" + le32(2) + le32(1u << 30) + chunk),
+                       doctest::Contains("long.bin: bad binary glTF: header length 1073741824 exceeds the file"),
+                       mq::Error);
+  CHECK_THROWS_WITH_AS(import_bytes("big.glb", "glTF" + le32(2) + le32(20) + le32(1u << 31) + "JSON"),
+                       doctest::Contains("big.glb: bad binary glTF: chunk at byte 12 of length 2147483648 exceeds"),
+                       mq::Error);
+  CHECK_THROWS_WITH_AS(import_bytes("cut.glb", "glTF" + le32(2) + le32(16) + le32(0)),
+                       doctest::Contains("cut.glb: bad binary glTF: chunk header at byte 12 cut off"), mq::Error);
+  CHECK_THROWS_WITH_AS(import_bytes("v1.glb", "glTF" + le32(1) + le32(20) + le32(99) + le32(0)),
+                       doctest::Contains("v1.glb: bad binary glTF: scene length 99 exceeds the file"), mq::Error);
+  // Lengths that fit pass the check and reach Assimp (no mesh in this file: Assimp's own error, not ours).
+  try {
+    (void)import_bytes("fits.glb", "glTF" + le32(2) + le32(std::uint32_t(12 + chunk.size())) + chunk);
+  } catch (const mq::Error& e) {
+    CHECK(std::string(e.what()).find("bad binary glTF") == std::string::npos);
+  }
+}

@@ -13,6 +13,7 @@
 
 #include <algorithm>
 #include <cctype>
+#include <cstdint>
 #include <filesystem>
 #include <fstream>
 #include <iterator>
@@ -82,6 +83,49 @@ std::string read_file(const std::string& path) {
   return bytes;
 }
 
+/// Throws when `path` is a binary glTF (GLB, by its "glTF" magic, whatever the extension: Assimp picks its loader
+/// by content too) whose header or chunk lengths point past the end of the file. Assimp's GLB loader allocates a
+/// chunk's stated length before reading it, so a few hundred bytes claiming a 2 GiB chunk made it ask for 2 GiB
+/// (found by fuzz/mesh_import_fuzzer). Version 2: a 12-byte header (magic, version, total length), then chunks of
+/// an 8-byte header (length, type) and `length` bytes. Version 1: a 20-byte header whose last two words are the
+/// scene's length and format, the scene following. Other versions are left to Assimp, which rejects them.
+void check_glb_lengths(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  unsigned char head[20] = {};
+  in.read(reinterpret_cast<char*>(head), sizeof(head));
+  const auto got = static_cast<std::size_t>(in.gcount());
+  if (got < 4 || std::string_view(reinterpret_cast<const char*>(head), 4) != "glTF") return;
+  auto word = [](const unsigned char* b) {  // little-endian uint32, as GLB stores them
+    return std::uint64_t(b[0]) | std::uint64_t(b[1]) << 8 | std::uint64_t(b[2]) << 16 | std::uint64_t(b[3]) << 24;
+  };
+  std::error_code ec;
+  const std::uint64_t file_size = std::filesystem::file_size(path, ec);
+  if (ec) throw Error(path + ": cannot read its size");
+  auto fail = [&](const std::string& what) { throw Error(path + ": bad binary glTF: " + what); };
+  if (got < 12) fail("header shorter than 12 bytes");
+  const std::uint64_t version = word(head + 4), length = word(head + 8);
+  if (length > file_size)
+    fail("header length " + std::to_string(length) + " exceeds the file size " + std::to_string(file_size));
+  if (version == 1) {
+    if (got < 20 || length < 20) fail("version 1 header shorter than 20 bytes");
+    if (word(head + 12) > length - 20) fail("scene length " + std::to_string(word(head + 12)) + " exceeds the file");
+    return;
+  }
+  if (version != 2) return;
+  for (std::uint64_t at = 12; at < length;) {
+    if (length - at < 8) fail("chunk header at byte " + std::to_string(at) + " cut off");
+    unsigned char chunk[8];
+    in.clear();
+    in.seekg(static_cast<std::streamoff>(at));
+    in.read(reinterpret_cast<char*>(chunk), sizeof(chunk));
+    if (in.gcount() != 8) fail("chunk header at byte " + std::to_string(at) + " unreadable");
+    const std::uint64_t chunk_length = word(chunk);
+    if (chunk_length > length - at - 8)
+      fail("chunk at byte " + std::to_string(at) + " of length " + std::to_string(chunk_length) + " exceeds the file");
+    at += 8 + chunk_length;
+  }
+}
+
 bool starts_with_ply_magic(const std::string& path) {
   char head[5] = {};
   std::ifstream in(path, std::ios::binary);
@@ -105,6 +149,7 @@ Mesh import_mesh(const std::string& path) {
   if (ext == ".off") return detail::parse_off(read_file(path), path);
   if (ext == ".ply" || starts_with_ply_magic(path)) return detail::parse_ply(read_file(path), path);
 
+  check_glb_lengths(path);
   Assimp::Importer importer;
   // Nothing reaches Assimp's own PLY loader (it can loop forever on a bad header), even a file Assimp would take
   // for PLY by its content: take the loader out of this importer, which then no longer owns it.
